@@ -1,0 +1,46 @@
+"""blocks: typed blocks with named ports, diagrams, and frequency-domain performance analysis.
+
+The framework knows nothing about structures, optics or TPF; see `models` and `tpf_sci`.
+"""
+
+from blocks.block import (
+    Block,
+    BlockError,
+    ChannelFilter,
+    FrequencyBlock,
+    GainBlock,
+    SourceBlock,
+    StateSpaceBlock,
+    SumBlock,
+)
+from blocks.diagram import Connection, Diagram, DiagramError, Export
+from blocks.ports import Port, PortError
+from blocks.spectra import (
+    FunctionSpectrum,
+    Spectrum,
+    SpectrumError,
+    TabulatedSpectrum,
+    WhiteSpectrum,
+)
+
+__all__ = [
+    "Block",
+    "BlockError",
+    "ChannelFilter",
+    "Connection",
+    "Diagram",
+    "DiagramError",
+    "Export",
+    "FrequencyBlock",
+    "FunctionSpectrum",
+    "GainBlock",
+    "Port",
+    "PortError",
+    "SourceBlock",
+    "Spectrum",
+    "SpectrumError",
+    "StateSpaceBlock",
+    "SumBlock",
+    "TabulatedSpectrum",
+    "WhiteSpectrum",
+]
