@@ -1,0 +1,109 @@
+"""Wheel assembly: rotation to the body frame, mounts, offsets, bad orientations."""
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from models.disturbances.assembly import (
+    WheelAssembly,
+    WheelMount,
+    orthogonal_mounts,
+    pyramid_mounts,
+)
+from models.disturbances.broadband import SpeedRange, table_psd, wheel_psd
+from models.disturbances.errors import DisturbanceError
+from models.disturbances.wheel import ithaco_e_wheel
+
+F = np.linspace(1.0, 330.0, 400)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_rotation_preserves_trace_and_force_torque_blocks(seed):
+    R = Rotation.random(random_state=seed).as_matrix()
+    wheel = ithaco_e_wheel()
+    a = WheelAssembly(wheel=wheel, mounts=(WheelMount(R),))
+    S_w = wheel_psd(wheel, F, a.speeds)
+    S_b = a.psd(F)
+    for blk in (slice(0, 3), slice(3, 6), slice(0, 6)):
+        tr_w = np.trace(S_w[:, blk, blk], axis1=1, axis2=2)
+        tr_b = np.trace(S_b[:, blk, blk], axis1=1, axis2=2)
+        assert np.allclose(tr_b, tr_w, rtol=1e-12, atol=0)
+    assert np.allclose(
+        np.linalg.eigvalsh(S_b), np.linalg.eigvalsh(S_w), atol=1e-12 * S_w.real.max()
+    )
+
+
+def test_default_orthogonal_assembly_channels():
+    wheel = ithaco_e_wheel()
+    a = WheelAssembly()
+    assert a.n_wheels == 3 and a.total_mass_kg == pytest.approx(32.4)
+    axes = np.array([m.spin_axis for m in a.mounts])
+    assert np.allclose(axes, np.eye(3))
+    S = a.psd(F)
+    rf = table_psd(wheel.radial_force, F, a.speeds)
+    af = table_psd(wheel.axial_force, F, a.speeds)
+    rt = table_psd(wheel.radial_torque, F, a.speeds)
+    for k in range(3):
+        # each body force axis: one wheel's axial force plus two wheels' radial force
+        assert np.allclose(S[:, k, k].real, af + 2 * rf, rtol=1e-12)
+        assert np.allclose(S[:, 3 + k, 3 + k].real, 2 * rt, rtol=1e-12)
+    assert np.allclose(S, np.conj(np.transpose(S, (0, 2, 1))))
+    # the z wheel's radial pair is in quadrature in body x-y; x and y wheels add none there
+    assert np.allclose(S[:, 0, 1], 1j * rf)
+
+
+def test_pyramid_magic_angle_is_orthogonal_and_same_total_trace():
+    mounts = pyramid_mounts()
+    axes = np.array([m.spin_axis for m in mounts])
+    assert np.allclose(axes @ axes.T, np.eye(3), atol=1e-12)
+    tr_p = np.trace(WheelAssembly(mounts=mounts).psd(F), axis1=1, axis2=2)
+    tr_o = np.trace(WheelAssembly(mounts=orthogonal_mounts()).psd(F), axis1=1, axis2=2)
+    assert np.allclose(tr_p, tr_o, rtol=1e-12)
+    assert len(pyramid_mounts(4, 30.0)) == 4
+
+
+def test_offset_adds_r_cross_f_torque():
+    wheel = ithaco_e_wheel()
+    d = 0.3
+    a = WheelAssembly(mounts=(WheelMount(np.eye(3), offset_m=np.array([0.0, 0.0, d])),))
+    S = a.psd(F)
+    rf = table_psd(wheel.radial_force, F, a.speeds)
+    rt = table_psd(wheel.radial_torque, F, a.speeds)
+    # Tx_node = Tx - d Fy: independent force and torque, so the variances add
+    assert np.allclose(S[:, 3, 3].real, rt + d**2 * rf, rtol=1e-12)
+    assert np.allclose(S[:, 3, 1], -d * rf)
+
+
+def test_spin_sense_conjugates_cross_spectrum():
+    a = WheelAssembly(mounts=(WheelMount(np.eye(3), spin_sense=-1),))
+    b = WheelAssembly(mounts=(WheelMount(np.eye(3)),))
+    assert np.allclose(a.psd(F), np.conj(b.psd(F)))
+
+
+@pytest.mark.parametrize(
+    "R",
+    [
+        np.diag([1.0, 1.0, -1.0]),  # reflection
+        np.array([[1.0, 0.1, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]),  # not orthogonal
+        2 * np.eye(3),
+    ],
+)
+def test_not_a_rotation_is_rejected(R):
+    with pytest.raises(DisturbanceError, match="not a rotation"):
+        WheelMount(R)
+
+
+def test_other_bad_mounts():
+    with pytest.raises(DisturbanceError, match="3x3"):
+        WheelMount(np.eye(2))
+    with pytest.raises(DisturbanceError, match="spin_sense"):
+        WheelMount(np.eye(3), spin_sense=2)
+    with pytest.raises(DisturbanceError, match="offset_m"):
+        WheelMount(np.eye(3), offset_m=np.array([0.0, 1.0]))
+    with pytest.raises(DisturbanceError, match="mounts is empty"):
+        WheelAssembly(mounts=())
+    with pytest.raises(DisturbanceError, match="wheel_mass_kg"):
+        WheelAssembly(wheel_mass_kg=-1.0)
+    with pytest.raises(DisturbanceError, match="SpeedRange"):
+        WheelAssembly(speeds=(0, 3000))
+    assert WheelAssembly(speeds=SpeedRange(100.0, 200.0)).band_edges()[0] == pytest.approx(100 / 60)
