@@ -16,6 +16,7 @@ from __future__ import annotations
 import re
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping, Sequence
+
 import control as ct
 import numpy as np
 import scipy.linalg
@@ -105,8 +106,7 @@ class Block(ABC):
             if port.name == name:
                 return port
         raise BlockError(
-            f"block {self.name!r} has no {kind} port {name!r}; it has "
-            f"{[p.name for p in ports]}"
+            f"block {self.name!r} has no {kind} port {name!r}; it has {[p.name for p in ports]}"
         )
 
     def input_offset(self, port: str) -> int:
@@ -155,9 +155,7 @@ class Block(ABC):
     def statespace(self) -> ct.StateSpace:
         """State-space realization with signals named ``block:port:label``."""
         A, B, C, D = self._realization()
-        return ct.ss(
-            A, B, C, D, inputs=self.input_names, outputs=self.output_names, name=self.name
-        )
+        return ct.ss(A, B, C, D, inputs=self.input_names, outputs=self.output_names, name=self.name)
 
     def _realization(self) -> tuple[np.ndarray, ...]:
         raise BlockError(
@@ -291,8 +289,7 @@ class GainBlock(Block):
         K = np.atleast_2d(np.asarray(matrix, dtype=float))
         if K.shape != (self.n_outputs, self.n_inputs):
             raise BlockError(
-                f"block {name!r}: gain is {K.shape} but ports are "
-                f"{self.n_outputs}x{self.n_inputs}"
+                f"block {name!r}: gain is {K.shape} but ports are {self.n_outputs}x{self.n_inputs}"
             )
         if not np.all(np.isfinite(K)):
             raise BlockError(f"block {name!r}: gain has non-finite entries")
@@ -540,7 +537,12 @@ class SourceBlock(Block):
             )
         s = self.shaping
         return ct.ss(
-            s.A, s.B, s.C, s.D, inputs=self.noise_names, outputs=self.output_names,
+            s.A,
+            s.B,
+            s.C,
+            s.D,
+            inputs=self.noise_names,
+            outputs=self.output_names,
             name=self.name,
         )
 
@@ -563,4 +565,3 @@ class SourceBlock(Block):
         plus = self.with_parameters(**{parameter: p + h}).spectrum(f_hz)
         minus = self.with_parameters(**{parameter: p - h}).spectrum(f_hz)
         return (plus - minus) / (2 * h)
-

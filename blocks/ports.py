@@ -52,9 +52,7 @@ class Port:
         units = self.units
         units = (units,) * len(labels) if isinstance(units, str) else tuple(units)
         if len(units) != len(labels):
-            raise PortError(
-                f"port {self.name!r}: {len(units)} units for {len(labels)} signals"
-            )
+            raise PortError(f"port {self.name!r}: {len(units)} units for {len(labels)} signals")
         object.__setattr__(self, "labels", labels)
         object.__setattr__(self, "units", units)
 

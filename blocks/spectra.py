@@ -72,9 +72,7 @@ class Spectrum(ABC):
         """The spectrum multiplied by ``factor`` (>= 0)."""
         if not factor >= 0:
             raise SpectrumError(f"scale factor must be >= 0, got {factor}")
-        return FunctionSpectrum(
-            lambda f: factor * self(f), self.size, self.breakpoints, self.band
-        )
+        return FunctionSpectrum(lambda f: factor * self(f), self.size, self.breakpoints, self.band)
 
 
 def _check_matrix(S: np.ndarray, size: int, what: str) -> np.ndarray:
@@ -88,8 +86,9 @@ def _check_matrix(S: np.ndarray, size: int, what: str) -> np.ndarray:
         raise SpectrumError(f"{what}: PSD matrix is not Hermitian")
     eig = np.linalg.eigvalsh(S.reshape(-1, size, size))
     if np.min(eig) < -1e-10 * scale:
-        raise SpectrumError(f"{what}: PSD matrix is not positive semidefinite "
-                            f"(eigenvalue {np.min(eig):.3g})")
+        raise SpectrumError(
+            f"{what}: PSD matrix is not positive semidefinite (eigenvalue {np.min(eig):.3g})"
+        )
     return S
 
 

@@ -107,9 +107,18 @@ class DesignVector:
         _check_vector(self, "frame_width", self.n_bays + 1)
         _check_vector(self, "frame_height", self.n_bays + 1)
         for name in (
-            "truss_density", "truss_modulus", "mirror_modulus", "support_modulus",
-            "support_density", "primary_diameter", "primary_roc", "secondary_diameter",
-            "ps_separation", "isolator_corner_hz", "isolator_damping", "oc_bandwidth_hz",
+            "truss_density",
+            "truss_modulus",
+            "mirror_modulus",
+            "support_modulus",
+            "support_density",
+            "primary_diameter",
+            "primary_roc",
+            "secondary_diameter",
+            "ps_separation",
+            "isolator_corner_hz",
+            "isolator_damping",
+            "oc_bandwidth_hz",
             "acs_bandwidth_factor",
         ):
             _check_positive(name, getattr(self, name))
@@ -147,9 +156,7 @@ class DesignVector:
         if not 0.0 <= taper < 1.0:
             raise DesignError(f"taper must be in [0, 1), got {taper}")
         half = n_bays // 2
-        sides = [
-            1.0 + taper - 2.0 * taper * abs(i - half) / half for i in range(n_bays + 1)
-        ]
+        sides = [1.0 + taper - 2.0 * taper * abs(i - half) / half for i in range(n_bays + 1)]
         return cls(
             n_bays=n_bays,
             element_radius=uniform(0.01016, n_bays),
@@ -239,14 +246,29 @@ class ConstantsVector:
             if f.type == "float":
                 _check_finite(f.name, getattr(self, f.name))
         for name in (
-            "baseline", "combiner_mass", "bus_mass", "wheel_mass", "f_max_hz", "modal_damping",
-            "mirror_density", "mirror_areal_density", "stiffening_factor", "primary_standoff",
-            "image_distance", "wheel_speed_max_rpm", "requirement_opd", "requirement_dwt",
+            "baseline",
+            "combiner_mass",
+            "bus_mass",
+            "wheel_mass",
+            "f_max_hz",
+            "modal_damping",
+            "mirror_density",
+            "mirror_areal_density",
+            "stiffening_factor",
+            "primary_standoff",
+            "image_distance",
+            "wheel_speed_max_rpm",
+            "requirement_opd",
+            "requirement_dwt",
             "requirement_dbs",
         ):
             _check_positive(name, getattr(self, name))
-        for name in ("sensor_noise_opd", "sensor_noise_dwt", "sensor_noise_dbs",
-                     "wheel_speed_min_rpm"):
+        for name in (
+            "sensor_noise_opd",
+            "sensor_noise_dwt",
+            "sensor_noise_dbs",
+            "wheel_speed_min_rpm",
+        ):
             if getattr(self, name) < 0:
                 raise DesignError(f"{name} must be >= 0, got {getattr(self, name)}")
         if self.wheel_speed_min_rpm >= self.wheel_speed_max_rpm:
@@ -290,7 +312,9 @@ def _check_vector(design: DesignVector, name: str, length: int) -> None:
     for i, v in enumerate(values):
         if not math.isfinite(v) or v <= 0:
             raise DesignError(f"{name}[{i}] must be finite and > 0, got {v}")
-    if any(not math.isclose(a, b, rel_tol=1e-12) for a, b in zip(values, values[::-1])):
+    if any(
+        not math.isclose(a, b, rel_tol=1e-12) for a, b in zip(values, values[::-1], strict=False)
+    ):
         raise DesignError(f"{name} must be symmetric about the truss centre, got {values}")
 
 

@@ -26,10 +26,14 @@ __all__ = [
 #: Order of the 9 critical nodes in the 54 optical-sensitivity columns (thesis eq. 4.55).
 CRITICAL_NODES = (
     "combiner",
-    "primary1", "secondary1",
-    "primary2", "secondary2",
-    "primary3", "secondary3",
-    "primary4", "secondary4",
+    "primary1",
+    "secondary1",
+    "primary2",
+    "secondary2",
+    "primary3",
+    "secondary3",
+    "primary4",
+    "secondary4",
 )
 
 
