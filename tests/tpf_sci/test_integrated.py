@@ -1,0 +1,81 @@
+"""The integrated diagram and its variants, on a small synthetic plant."""
+
+import control as ct
+import numpy as np
+import pytest
+
+from blocks import SourceBlock, StateSpaceBlock, WhiteSpectrum
+from tpf_sci.integrated import (
+    COMPONENTS,
+    MODEL_NAMES,
+    OUTPUTS,
+    VariantError,
+    build_integrated,
+    components_of,
+    force_port,
+    node_port,
+    select_variant,
+    variant_name,
+)
+from tpf_sci.layout import CRITICAL_NODES
+
+
+def _synthetic_plant(n_modes=8, seed=0):
+    rng = np.random.default_rng(seed)
+    w = 2 * np.pi * np.r_[0.0, 0.0, np.geomspace(1.0, 50.0, n_modes - 2)]
+    phi_in = rng.normal(size=(n_modes, 6))
+    outs = [*CRITICAL_NODES, "bus"]
+    phi_out = rng.normal(size=(6 * len(outs), n_modes))
+    A = np.block([[np.zeros((n_modes, n_modes)), np.eye(n_modes)],
+                  [-np.diag(w**2), -np.diag(2e-3 * w)]])  # fmt: skip
+    B = np.vstack([np.zeros((n_modes, 6)), phi_in])
+    C = np.hstack([phi_out, np.zeros_like(phi_out)])
+    D = np.zeros((C.shape[0], 6))
+    return StateSpaceBlock("plant", (A, B, C, D), [force_port("rwa")], [node_port(n) for n in outs])
+
+
+def _full():
+    rwa = SourceBlock("rwa", force_port("w"), WhiteSpectrum(1.0, 6),
+                      ct.ss(-np.eye(6), np.eye(6), np.eye(6), np.zeros((6, 6))))  # fmt: skip
+    return build_integrated(
+        _synthetic_plant(), np.random.default_rng(1).normal(size=(15, 54)), rwa,
+        [1e5, 2e5, 3e5], isolator_corner_hz=10, isolator_damping=0.4, oc_bandwidth_hz=100,
+        acs_bandwidth_hz=0.01, sensor_noise_rms=np.full(15, 1e-9),
+    )  # fmt: skip
+
+
+def test_names_round_trip_and_components():
+    for name in MODEL_NAMES:
+        assert variant_name(components_of(name)) == name
+    assert components_of("OL") == frozenset()
+    assert components_of("CL_ISO_ACS_SN_OC") == frozenset(COMPONENTS)
+    assert variant_name({"sn"}) == "CL_SN"
+    with pytest.raises(VariantError, match="unknown model variant 'CL_FOO'"):
+        components_of("CL_FOO")
+    with pytest.raises(VariantError, match="did you mean 'CL_ACS_OC'"):
+        components_of("CL_OC_ACS")
+
+
+@pytest.mark.parametrize("name", MODEL_NAMES)
+def test_every_table_variant_builds_and_realizes(name):
+    variant = select_variant(_full(), name)
+    variant.validate()
+    enabled = components_of(name)
+    for comp in COMPONENTS:
+        assert (comp in variant.block_names) == (comp in enabled), comp
+    assert variant.output_names == list(OUTPUTS)
+    sys = variant.to_statespace()
+    assert sys.noutputs == 15
+    assert ("rwa:w:0" in sys.input_labels) and (("sn:w:0" in sys.input_labels) == ("sn" in enabled))
+
+
+def test_optical_control_bypass_equals_cmatrix_times_plant():
+    ol = select_variant(_full(), "OL").to_statespace()
+    plant = _synthetic_plant().statespace()
+    f = 2 * np.pi * np.array([0.7, 3.0, 20.0])
+    H = ct.frequency_response(ol[:, :6], f).frdata
+    C = np.random.default_rng(1).normal(size=(15, 54))
+    P = ct.frequency_response(plant, f).frdata[:54]
+    src = 1 / (1 + 1j * f)  # the white source's shaping filter 1/(s+1)
+    expected = np.einsum("ij,jkf->ikf", C, P) * src
+    np.testing.assert_allclose(H, expected, rtol=0, atol=1e-10 * np.max(np.abs(expected)))

@@ -1,0 +1,213 @@
+"""The integrated TPF SCI block diagram (thesis Fig. 1-7) and its model variants (Table 7.3).
+
+Signal flow::
+
+    rwa (source, 6) -> acs_sum (+ ACS torques) -> iso (2nd-order low-pass) -> plant.rwa
+    plant.<critical node> (9 x 6) -> cmatrix (15) -> sn_sum (+ sensor noise) -> oc (high-pass)
+    plant.bus (attitude) -> acs (PD) -> acs_sum
+
+A variant disables some of the optional blocks ``iso``, ``acs``, ``sn``, ``oc``: the isolator and
+the optical control are bypassed, the ACS feedback path and the sensor noise are removed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from blocks import Block, Diagram, GainBlock, Port, SourceBlock, SumBlock
+from models.control import AttitudeController
+from models.filters import Isolator, OpticalControl, sensor_noise
+from tpf_sci.layout import CRITICAL_NODES
+
+__all__ = [
+    "COMPONENTS",
+    "FORCE_LABELS",
+    "FORCE_UNITS",
+    "MODEL_NAMES",
+    "NODE_LABELS",
+    "NODE_UNITS",
+    "OUTPUTS",
+    "IntegratedOptions",
+    "VariantError",
+    "build_integrated",
+    "components_of",
+    "output_units",
+    "select_variant",
+    "variant_name",
+]
+
+#: The 15 performance outputs (thesis eqs. 4.39-4.53).
+OUTPUTS = (
+    "OPD12", "OPD13", "OPD14",
+    "DWTx12", "DWTy12", "DWTx13", "DWTy13", "DWTx14", "DWTy14",
+    "DBSx12", "DBSy12", "DBSx13", "DBSy13", "DBSx14", "DBSy14",
+)  # fmt: skip
+#: Table 7.3 model names, in the table's order.
+MODEL_NAMES = (
+    "OL", "CL_ACS", "CL_OC", "CL_SN_OC", "CL_ACS_OC", "CL_ACS_SN_OC",
+    "OL_ISO", "CL_ISO_ACS", "CL_ISO_OC", "CL_ISO_SN_OC", "CL_ISO_ACS_OC", "CL_ISO_ACS_SN_OC",
+)  # fmt: skip
+#: Optional components, in name order.
+COMPONENTS = ("iso", "acs", "sn", "oc")
+NODE_LABELS = ("x", "y", "z", "rx", "ry", "rz")
+NODE_UNITS = ("m", "m", "m", "rad", "rad", "rad")
+FORCE_LABELS = ("Fx", "Fy", "Fz", "Tx", "Ty", "Tz")
+FORCE_UNITS = ("N", "N", "N", "N*m", "N*m", "N*m")
+_TOKENS = {"ISO": "iso", "ACS": "acs", "SN": "sn", "OC": "oc"}
+
+
+class VariantError(ValueError):
+    """Unknown model variant name."""
+
+
+def output_units(name: str) -> str:
+    """SI unit of a performance output: ``m`` for OPD and DBS, ``rad`` for DWT."""
+    return "rad" if name.startswith("DWT") else "m"
+
+
+def node_port(name: str) -> Port:
+    """Port of the 6 motions of a node: translations (m) and small rotations (rad)."""
+    return Port(name, NODE_LABELS, NODE_UNITS)
+
+
+def force_port(name: str) -> Port:
+    """Port of the 6 loads at a node: forces (N) and torques (N m)."""
+    return Port(name, FORCE_LABELS, FORCE_UNITS)
+
+
+def performance_port(name: str) -> Port:
+    """Port of the 15 performance outputs."""
+    return Port(name, OUTPUTS, tuple(output_units(o) for o in OUTPUTS))
+
+
+def components_of(name: str) -> frozenset[str]:
+    """Optional components of a variant name (``CL_ISO_ACS_SN_OC`` -> all four).
+
+    Names follow Table 7.3: ``OL`` or ``OL_ISO`` without feedback or optical control, else
+    ``CL`` followed by any of ``_ISO``, ``_ACS``, ``_SN``, ``_OC`` in that order.
+    """
+    parts = name.split("_")
+    head, tokens = parts[0], parts[1:]
+    if head not in ("OL", "CL") or any(t not in _TOKENS for t in tokens):
+        raise VariantError(f"unknown model variant {name!r}; Table 7.3 names are {MODEL_NAMES}")
+    components = frozenset(_TOKENS[t] for t in tokens)
+    if variant_name(components) != name:
+        raise VariantError(
+            f"model variant {name!r} is not in canonical form; did you mean "
+            f"{variant_name(components)!r}?"
+        )
+    return components
+
+
+def variant_name(components: Iterable[str]) -> str:
+    """Canonical variant name of a set of optional components."""
+    comps = set(components)
+    unknown = comps - set(COMPONENTS)
+    if unknown:
+        raise VariantError(f"unknown components {sorted(unknown)}; choose from {COMPONENTS}")
+    closed = comps & {"acs", "sn", "oc"}
+    tokens = [t for t, c in _TOKENS.items() if c in comps]
+    return "_".join(["CL" if closed else "OL", *tokens])
+
+
+@dataclass(frozen=True)
+class IntegratedOptions:
+    """Modeling choices of the integrated diagram the thesis leaves open.
+
+    Attributes
+    ----------
+    acs_through_isolator : bool
+        Whether ACS torques pass through the RWA isolator (default True: the wheels produce
+        them, so they reach the structure through the isolator like the disturbance).
+    acs_damping : float
+        Closed-loop damping ratio of the attitude loop (default 0.7; not in the thesis).
+    acs_rolloff_factor : float
+        Derivative roll-off of the PD controller, a multiple of its bandwidth (default 10; see
+        DESIGN.md "ACS derivative roll-off").
+    sensor_noise_corner_hz : float or None
+        Corner of the sensor-noise low-pass, Hz; None (default) ties it to the optical-control
+        bandwidth as thesis 5.2 does.
+    """
+
+    acs_through_isolator: bool = True
+    acs_damping: float = 0.7
+    acs_rolloff_factor: float = 10.0
+    sensor_noise_corner_hz: float | None = None
+
+
+def build_integrated(
+    plant: Block,
+    cmatrix: np.ndarray,
+    rwa: SourceBlock,
+    inertia: Sequence[float],
+    *,
+    isolator_corner_hz: float,
+    isolator_damping: float,
+    oc_bandwidth_hz: float,
+    acs_bandwidth_hz: float,
+    sensor_noise_rms: Sequence[float],
+    options: IntegratedOptions = IntegratedOptions(),
+) -> Diagram:
+    """The full diagram with every optional block enabled (``CL_ISO_ACS_SN_OC``).
+
+    Parameters
+    ----------
+    plant : Block
+        Structural plant named ``plant`` with input port ``rwa`` (6 loads at the RWA node) and
+        output ports named by `tpf_sci.layout.CRITICAL_NODES` plus ``bus`` (6 motions each).
+    cmatrix : array (15, 54)
+        Optical sensitivity matrix, columns in CRITICAL_NODES order x (x, y, z, rx, ry, rz).
+    rwa : SourceBlock
+        Reaction-wheel disturbance with one 6-signal output port (forces and torques).
+    inertia : sequence of 3 float
+        Spacecraft principal inertia about x, y, z, kg m^2 (for the ACS gains).
+    sensor_noise_rms : sequence of 15 float
+        Sensor-noise RMS per output, SI.
+    """
+    d = Diagram("CL_ISO_ACS_SN_OC")
+    d.add(rwa)
+    torque = Port("torque", ("Tx", "Ty", "Tz"), "N*m")
+    acs_sum = np.hstack([np.eye(6), np.vstack([np.zeros((3, 3)), np.eye(3)])])
+    d.add(GainBlock("acs_sum", acs_sum, [force_port("dist"), torque], [force_port("u")]))
+    d.add(Isolator("iso", force_port("u"), force_port("y"), isolator_corner_hz, isolator_damping))
+    d.add(plant)
+    d.add(GainBlock("cmatrix", cmatrix, [node_port(n) for n in CRITICAL_NODES],
+                    [performance_port("y")]))  # fmt: skip
+    corner = options.sensor_noise_corner_hz or oc_bandwidth_hz
+    d.add(sensor_noise("sn", performance_port("noise"), sensor_noise_rms, corner))
+    d.add(SumBlock("sn_sum", [performance_port("c"), performance_port("noise")],
+                   performance_port("y")))  # fmt: skip
+    d.add(OpticalControl("oc", performance_port("u"), performance_port("y"), oc_bandwidth_hz))
+    d.add(AttitudeController(
+        "acs", inertia, acs_bandwidth_hz, options.acs_damping, options.acs_rolloff_factor,
+        (Port("theta", ("rx", "ry", "rz"), "rad"), torque),
+    ))  # fmt: skip
+    rwa_out = f"{rwa.name}.{rwa.outputs[0].name}"
+    rwa_map = dict(zip(rwa.outputs[0].labels, FORCE_LABELS, strict=True))
+    if options.acs_through_isolator:
+        d.connect(rwa_out, "acs_sum.dist", rwa_map)
+        d.connect("acs_sum.u", "iso.u")
+        d.connect("iso.y", "plant.rwa")
+    else:
+        d.connect(rwa_out, "iso.u", rwa_map)
+        d.connect("iso.y", "acs_sum.dist")
+        d.connect("acs_sum.u", "plant.rwa")
+    for node in CRITICAL_NODES:
+        d.connect(f"plant.{node}", f"cmatrix.{node}")
+    d.connect("cmatrix.y", "sn_sum.c")
+    d.connect("sn.noise", "sn_sum.noise")
+    d.connect("sn_sum.y", "oc.u")
+    d.connect("plant.bus", "acs.theta", {"rx": "rx", "ry": "ry", "rz": "rz"})
+    d.connect("acs.torque", "acs_sum.torque")
+    d.export_output("oc.y", prefix="")
+    d.validate()
+    return d
+
+
+def select_variant(full: Diagram, name: str) -> Diagram:
+    """The named variant of the full diagram (Table 7.3 or any canonical combination)."""
+    enabled = components_of(name)
+    return full.variant(disable=[c for c in COMPONENTS if c not in enabled], name=name)
