@@ -7,7 +7,8 @@ the highest one found lies above ``f_max_hz``. Modes are mass-normalised; shapes
 the full DOF (dependent RBE2 DOF recovered, constrained DOF zero).
 
 Rigid-body modes: eigenvalues are rounded to near zero of either sign; frequencies use the
-sign-preserving square root ``sign(l) sqrt(|l|)``. A mode with ``|f| < rigid_tol_hz`` counts as
+sign-preserving square root ``sign(l) sqrt(|l|)``. Eigenvalues are the Rayleigh quotients of the
+mass-normalised vectors (accurate far from the shift, where 1/mu loses digits). A mode with ``|f| < rigid_tol_hz`` counts as
 rigid and its frequency is set to exactly 0; the count must equal ``n_rigid``.
 """
 
@@ -199,6 +200,10 @@ def solve_modes(
     else:
         lam, v = _sparse(Kr, Mr, sigma, lam_max, k0=n_rigid + 24)
     v = v / np.sqrt(np.einsum("ij,ij->j", v, Mr @ v))
+    # Rayleigh quotients: second-order accurate, unlike 1/mu far from the shift.
+    lam = np.einsum("ij,ij->j", v, Kr @ v)
+    order = np.argsort(lam)
+    lam, v = lam[order], v[:, order]
     omega = np.sign(lam) * np.sqrt(np.abs(lam))
     freq = omega / (2 * np.pi)
     _count_rigid(freq, n_rigid, rigid_tol_hz)

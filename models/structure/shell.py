@@ -39,8 +39,10 @@ __all__ = [
     "triangle_stiffness",
 ]
 
-#: Drilling penalty factor (times G t A); small enough not to stiffen, large enough to remove
-#: the zero-energy drilling mode of Allman's triangle.
+#: Drilling penalty factor (times G t A): removes the zero-energy drilling mode of Allman's
+#: triangle. It stiffens in-plane bending: a 5 x 1 quad in-plane cantilever strip (L/b = 10)
+#: gave first-frequency errors +34% (1e-4), +35% (1e-3), +41% (1e-2), +56% (1); 1e-3 is within
+#: 1% of the unpenalised element while keeping the rigid-body count exact.
 DRILLING_PENALTY = 1e-3
 SHELL_MASS_OPTIONS = ("consistent", "lumped")
 
