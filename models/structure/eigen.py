@@ -7,9 +7,10 @@ the highest one found lies above ``f_max_hz``. Modes are mass-normalised; shapes
 the full DOF (dependent RBE2 DOF recovered, constrained DOF zero).
 
 Rigid-body modes: eigenvalues are rounded to near zero of either sign; frequencies use the
-sign-preserving square root ``sign(l) sqrt(|l|)``. Eigenvalues are the Rayleigh quotients of the
-mass-normalised vectors (accurate far from the shift, where 1/mu loses digits). A mode with ``|f| < rigid_tol_hz`` counts as
-rigid and its frequency is set to exactly 0; the count must equal ``n_rigid``.
+sign-preserving square root ``sign(l) sqrt(|l|)``. A mode with ``|f| < rigid_tol_hz`` counts as
+rigid and its frequency is set to exactly 0; the count must equal ``n_rigid``. Eigenvalues are
+the Rayleigh quotients of the mass-normalised vectors (accurate far from the shift, where
+``sigma + 1/mu`` loses digits).
 """
 
 from __future__ import annotations

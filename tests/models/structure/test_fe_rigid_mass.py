@@ -37,7 +37,7 @@ def _analytic(points: dict, ref: np.ndarray):
         Mrb[3:, 3:] += inertia - m * S @ S
     mass = sum(m for _, m, _ in points.values())
     center = sum(m * x for x, m, _ in points.values()) / mass
-    inertia = sum(I - m * skew(x - center) @ skew(x - center) for x, m, I in points.values())
+    inertia = sum(j - m * skew(x - center) @ skew(x - center) for x, m, j in points.values())
     return Mrb, mass, center, inertia
 
 
@@ -60,7 +60,7 @@ def _cluster(chain: bool) -> FEModel:
 def test_point_masses_on_rigid_links(chain):
     model = _cluster(chain)
     K, M = assemble(model)
-    _, Mr, T, retained = reduce(model, K, M)
+    _, Mr, _, retained = reduce(model, K, M)
     np.testing.assert_array_equal(retained, np.arange(6))  # only node 1 is independent
     Mrb, mass, center, inertia = _analytic(POINTS, model.coordinates[0])
     np.testing.assert_allclose(Mr.toarray(), Mrb, rtol=1e-13, atol=1e-13)
