@@ -1,0 +1,36 @@
+"""NASTRAN interoperability: bulk-data reader and writer, and .f06 normal-modes import.
+
+No pyNastran: the formats are plain text. Supported bulk data: GRID, CBAR, CBEAM (constant
+section), PBAR, PBARL/PBEAML (ROD, TUBE), PROD (read only), CQUAD4, CTRIA3, PSHELL, MAT1, CONM2,
+RBE2, SPC, SPC1, EIGRL, PARAM; small, large and free-field formats, continuations, INCLUDE.
+
+>>> from models.structure.nastran import read_model, write_deck, read_f06
+"""
+
+from models.structure.nastran.cards import CARD_TYPES, SKIPPED_CARDS
+from models.structure.nastran.convert import DeckModel, deck_to_model, model_to_cards
+from models.structure.nastran.deck import Deck, parse_deck, read_deck
+from models.structure.nastran.errors import F06Error, NastranError, NastranWarning, Source
+from models.structure.nastran.files import deck_text, read_model, write_deck
+from models.structure.nastran.writer import format_bulk, format_card, format_deck
+
+__all__ = [
+    "CARD_TYPES",
+    "SKIPPED_CARDS",
+    "Deck",
+    "DeckModel",
+    "F06Error",
+    "NastranError",
+    "NastranWarning",
+    "Source",
+    "deck_text",
+    "deck_to_model",
+    "format_bulk",
+    "format_card",
+    "format_deck",
+    "model_to_cards",
+    "parse_deck",
+    "read_deck",
+    "read_model",
+    "write_deck",
+]

@@ -1,0 +1,736 @@
+"""Typed bulk-data records of the supported card subset, parsed from and written to fields.
+
+Each record is a frozen dataclass holding what the card says (NASTRAN ids and values, in the
+deck's units); ``source`` (file and line) is kept for error messages and excluded from equality.
+``to_fields()`` gives the data fields (field 2 onwards, 8 per logical line) for the writer.
+Parsing checks field types (a real needs a decimal point: ``0`` in a real field is an error, as
+in NASTRAN) and rejects features the FE code cannot represent, naming the card, field and line.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from models.structure.nastran.errors import NastranError, Source
+from models.structure.nastran.fields import parse_integer, parse_real
+from models.structure.nastran.lexer import RawCard
+
+__all__ = [
+    "CARD_TYPES",
+    "SKIPPED_CARDS",
+    "Card",
+    "Cbar",
+    "Cbeam",
+    "Conm2",
+    "Cquad4",
+    "Ctria3",
+    "Eigrl",
+    "Grid",
+    "Mat1",
+    "Param",
+    "Pbar",
+    "Pbarl",
+    "Pbeaml",
+    "Prod",
+    "Pshell",
+    "Rbe2",
+    "Spc",
+    "Spc1",
+    "parse_card",
+]
+
+#: Cards that cannot change the structural model: skipped with a NastranWarning.
+SKIPPED_CARDS = ("USET", "USET1", "PLOTEL")
+
+#: Number of DIMi of the supported PBARL/PBEAML section types.
+SECTION_DIMS = {"ROD": 1, "TUBE": 2}
+
+_REQUIRED = object()
+Value = int | float | str | None
+
+
+class _Fields:
+    """Typed access to the data fields of a raw card, with located error messages."""
+
+    def __init__(self, raw: RawCard) -> None:
+        self.raw = raw
+        self.label = raw.name
+
+    def text(self, i: int) -> str:
+        return self.raw.fields[i] if i < len(self.raw.fields) else ""
+
+    def where(self, i: int) -> Source:
+        if i < len(self.raw.sources):
+            return self.raw.sources[i]
+        return self.raw.sources[-1] if self.raw.sources else self.raw.source
+
+    def fail(self, i: int, name: str, message: str) -> NastranError:
+        line = f" of continuation {i // 8}" if i >= 8 else ""
+        missing = i >= len(self.raw.sources) and i >= 8 and (i // 8) * 8 >= len(self.raw.fields)
+        hint = " (missing continuation line?)" if missing and "missing" in message else ""
+        return NastranError(
+            f"{self.label}: field {i % 8 + 2}{line} ({name}) {message}{hint}", self.where(i)
+        )
+
+    def int(self, i: int, name: str, default: object = _REQUIRED) -> int:
+        text = self.text(i)
+        if not text:
+            if default is _REQUIRED:
+                raise self.fail(i, name, "is missing")
+            return default  # type: ignore[return-value]
+        value = parse_integer(text)
+        if value is None:
+            raise self.fail(i, name, f"must be an integer, got {text!r}")
+        return value
+
+    def id(self, i: int, name: str) -> int:
+        value = self.int(i, name)
+        if value <= 0:
+            raise self.fail(i, name, f"must be a positive id, got {value}")
+        return value
+
+    def real(self, i: int, name: str, default: object = _REQUIRED) -> float:
+        text = self.text(i)
+        if not text:
+            if default is _REQUIRED:
+                raise self.fail(i, name, "is missing")
+            return default  # type: ignore[return-value]
+        value = parse_real(text)
+        if value is None:
+            kind = "an integer" if parse_integer(text) is not None else "not a number"
+            raise self.fail(i, name, f"must be a real with a decimal point, got {text!r} ({kind})")
+        return value
+
+    def word(self, i: int, name: str, default: str = "") -> str:
+        return self.text(i) or default
+
+    def dofs(self, i: int, name: str, default: object = _REQUIRED) -> str:
+        """A component string such as 123456 (digits 1..6, each at most once)."""
+        text = self.text(i)
+        if not text and default is not _REQUIRED:
+            return default  # type: ignore[return-value]
+        if (
+            not text
+            or not text.isdigit()
+            or set(text) - set("123456")
+            or len(set(text)) < len(text)
+        ):
+            raise self.fail(i, name, f"must be distinct digits 1..6, got {text!r}")
+        return "".join(sorted(text))
+
+    def zero(self, i: int, name: str, why: str) -> None:
+        """Reject a non-blank, non-zero field that the FE code cannot represent."""
+        text = self.text(i)
+        if not text:
+            return
+        value = parse_real(text) if parse_integer(text) is None else parse_integer(text)
+        if value != 0:
+            raise self.fail(i, name, f"= {text!r} is not supported ({why})")
+
+    def end(self, n: int) -> None:
+        """Reject data beyond the last field this card defines."""
+        for i in range(n, len(self.raw.fields)):
+            if self.raw.fields[i]:
+                raise self.fail(
+                    i, "unused", f"= {self.raw.fields[i]!r}: this card has no such field"
+                )
+
+
+# ---------------------------------------------------------------- geometry and elements
+@dataclass(frozen=True)
+class Grid:
+    """GRID: a grid point in the basic system (CP = CD = 0), with optional permanent SPC."""
+
+    nid: int
+    xyz: tuple[float, float, float]
+    ps: str = ""
+    source: Source | None = field(default=None, compare=False, repr=False)
+
+    @classmethod
+    def parse(cls, f: _Fields) -> list[Grid]:
+        nid = f.id(0, "ID")
+        f.label = f"GRID {nid}"
+        for i, name in ((1, "CP"), (5, "CD")):
+            if f.int(i, name, 0) != 0:
+                raise f.fail(i, name, "must be 0 or blank (coordinate systems are not supported)")
+        xyz = (f.real(2, "X1", 0.0), f.real(3, "X2", 0.0), f.real(4, "X3", 0.0))
+        f.zero(7, "SEID", "superelements")
+        f.end(8)
+        return [cls(nid, xyz, f.dofs(6, "PS", ""), f.raw.source)]
+
+    def to_fields(self) -> list[Value]:
+        return [self.nid, None, *self.xyz, None, self.ps or None]
+
+
+def _orientation(f: _Fields) -> tuple[tuple[float, float, float] | None, int | None]:
+    """Fields 6-8 of CBAR/CBEAM: either G0 (an integer) or the vector X1, X2, X3."""
+    text = f.text(4)
+    if not text:
+        raise f.fail(4, "X1/G0", "is missing (BAROR/BEAMOR defaults are not supported)")
+    if parse_integer(text) is not None:
+        for i, name in ((5, "X2"), (6, "X3")):
+            if f.text(i):
+                raise f.fail(i, name, "must be blank when G0 is given")
+        return None, f.id(4, "G0")
+    x = (f.real(4, "X1"), f.real(5, "X2", 0.0), f.real(6, "X3", 0.0))
+    if x == (0.0, 0.0, 0.0):
+        raise f.fail(4, "X1", "the orientation vector is zero")
+    return x, None
+
+
+@dataclass(frozen=True)
+class Cbar:
+    """CBAR: a bar with property PBAR/PBARL; orientation vector ``x`` (basic) or grid ``g0``."""
+
+    eid: int
+    pid: int
+    ga: int
+    gb: int
+    x: tuple[float, float, float] | None
+    g0: int | None = None
+    source: Source | None = field(default=None, compare=False, repr=False)
+
+    @classmethod
+    def parse(cls, f: _Fields) -> list[Cbar]:
+        eid = f.id(0, "EID")
+        f.label = f"{f.raw.name} {eid}"
+        pid = f.int(1, "PID", eid)
+        ga, gb = f.id(2, "GA"), f.id(3, "GB")
+        if ga == gb:
+            raise f.fail(3, "GB", f"equals GA ({ga})")
+        x, g0 = _orientation(f)
+        offt = f.word(7, "OFFT", "GGG")
+        if f.raw.name == "CBEAM" and parse_real(offt) is not None:
+            raise f.fail(7, "BIT", "warping (BIT) is not supported")
+        if offt[:1] not in ("G", "B"):
+            raise f.fail(7, "OFFT", f"= {offt!r}: the orientation must be in the basic system")
+        for i, name in ((8, "PA"), (9, "PB")):
+            f.zero(i, name, "pin flags")
+        for k, name in enumerate(("W1A", "W2A", "W3A", "W1B", "W2B", "W3B")):
+            f.zero(10 + k, name, "offsets")
+        if f.raw.name == "CBEAM":
+            f.zero(16, "SA", "warping")
+            f.zero(17, "SB", "warping")
+        f.end(18 if f.raw.name == "CBEAM" else 16)
+        return [cls(eid, pid, ga, gb, x, g0, f.raw.source)]
+
+    def to_fields(self) -> list[Value]:
+        orient: list[Value] = [self.g0, None, None] if self.x is None else list(self.x)
+        return [self.eid, self.pid, self.ga, self.gb, *orient]
+
+
+@dataclass(frozen=True)
+class Cbeam(Cbar):
+    """CBEAM with a constant section: read as a beam like CBAR (no warping, no offsets)."""
+
+
+def _shell(cls, f: _Fields, n: int):
+    eid = f.id(0, "EID")
+    f.label = f"{f.raw.name} {eid}"
+    pid = f.int(1, "PID", eid)
+    nodes = tuple(f.id(2 + k, f"G{k + 1}") for k in range(n))
+    if len(set(nodes)) != n:
+        raise f.fail(2, "G1", f"grids {nodes} are not distinct")
+    f.zero(n + 3, "ZOFFS", "offsets")
+    f.zero(9, "TFLAG", "corner thicknesses")
+    for k in range(n):
+        if f.text(10 + k):
+            raise f.fail(10 + k, f"T{k + 1}", "corner thicknesses are not supported")
+    f.end(10 + n)
+    return [cls(eid, pid, nodes, f.raw.source)]
+
+
+@dataclass(frozen=True)
+class Cquad4:
+    """CQUAD4: 4-node shell with property PSHELL (material angle ignored: isotropic)."""
+
+    eid: int
+    pid: int
+    nodes: tuple[int, int, int, int]
+    source: Source | None = field(default=None, compare=False, repr=False)
+
+    @classmethod
+    def parse(cls, f: _Fields) -> list[Cquad4]:
+        return _shell(cls, f, 4)
+
+    def to_fields(self) -> list[Value]:
+        return [self.eid, self.pid, *self.nodes]
+
+
+@dataclass(frozen=True)
+class Ctria3:
+    """CTRIA3: 3-node shell with property PSHELL."""
+
+    eid: int
+    pid: int
+    nodes: tuple[int, int, int]
+    source: Source | None = field(default=None, compare=False, repr=False)
+
+    @classmethod
+    def parse(cls, f: _Fields) -> list[Ctria3]:
+        return _shell(cls, f, 3)
+
+    def to_fields(self) -> list[Value]:
+        return [self.eid, self.pid, *self.nodes]
+
+
+@dataclass(frozen=True)
+class Conm2:
+    """CONM2: point mass at grid ``nid``; ``x`` is the offset (CID 0) or the CG position (CID -1).
+
+    ``inertia`` is (I11, I21, I22, I31, I32, I33) about the CG as on the card: the mass matrix
+    holds -I21, -I31, -I32 off the diagonal (NASTRAN's sign convention).
+    """
+
+    eid: int
+    nid: int
+    mass: float
+    x: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    inertia: tuple[float, float, float, float, float, float] = (0.0,) * 6
+    cid: int = 0
+    source: Source | None = field(default=None, compare=False, repr=False)
+
+    @classmethod
+    def parse(cls, f: _Fields) -> list[Conm2]:
+        eid = f.id(0, "EID")
+        f.label = f"CONM2 {eid}"
+        nid = f.id(1, "G")
+        cid = f.int(2, "CID", 0)
+        if cid not in (0, -1):
+            raise f.fail(2, "CID", f"= {cid}: only 0 and -1 (coordinate systems not supported)")
+        mass = f.real(3, "M", 0.0)
+        x = (f.real(4, "X1", 0.0), f.real(5, "X2", 0.0), f.real(6, "X3", 0.0))
+        names = ("I11", "I21", "I22", "I31", "I32", "I33")
+        inertia = tuple(f.real(8 + k, n, 0.0) for k, n in enumerate(names))
+        f.end(14)
+        return [cls(eid, nid, mass, x, inertia, cid, f.raw.source)]  # type: ignore[arg-type]
+
+    def to_fields(self) -> list[Value]:
+        return [self.eid, self.nid, self.cid or None, self.mass, *self.x, None, *self.inertia]
+
+
+@dataclass(frozen=True)
+class Rbe2:
+    """RBE2: grids ``gm`` follow ``gn`` rigidly in components ``cm`` (we support 123456)."""
+
+    eid: int
+    gn: int
+    cm: str
+    gm: tuple[int, ...]
+    source: Source | None = field(default=None, compare=False, repr=False)
+
+    @classmethod
+    def parse(cls, f: _Fields) -> list[Rbe2]:
+        eid = f.id(0, "EID")
+        f.label = f"RBE2 {eid}"
+        gn, cm = f.id(1, "GN"), f.dofs(2, "CM")
+        gm: list[int] = []
+        for i in range(3, len(f.raw.fields)):
+            text = f.text(i)
+            if not text:
+                continue
+            if parse_real(text) is not None and i == len(f.raw.fields) - 1:
+                break  # ALPHA, the thermal expansion coefficient: no effect on modes
+            gm.append(f.id(i, f"GM{len(gm) + 1}"))
+        if not gm:
+            raise f.fail(3, "GM1", "is missing")
+        return [cls(eid, gn, cm, tuple(gm), f.raw.source)]
+
+    def to_fields(self) -> list[Value]:
+        return [self.eid, self.gn, self.cm, *self.gm]
+
+
+# ---------------------------------------------------------------- properties and material
+@dataclass(frozen=True)
+class Pbar:
+    """PBAR: A, I1 (plane 1, about element z), I2 (plane 2, about element y), J.
+
+    ``k1``/``k2`` are the shear area factors (None = blank: no shear flexibility).
+    """
+
+    pid: int
+    mid: int
+    A: float
+    i1: float
+    i2: float
+    j: float
+    nsm: float = 0.0
+    k1: float | None = None
+    k2: float | None = None
+    i12: float = 0.0
+    source: Source | None = field(default=None, compare=False, repr=False)
+
+    @classmethod
+    def parse(cls, f: _Fields) -> list[Pbar]:
+        pid = f.id(0, "PID")
+        f.label = f"PBAR {pid}"
+        values = [f.real(i, n, 0.0) for i, n in enumerate(("A", "I1", "I2", "J", "NSM"), 2)]
+        for i in range(8, 16):
+            f.real(i, "stress point", 0.0)  # C1..F2: stress recovery only
+        k1, k2 = f.real(16, "K1", None), f.real(17, "K2", None)
+        i12 = f.real(18, "I12", 0.0)
+        f.end(19)
+        return [cls(pid, f.id(1, "MID"), *values, k1, k2, i12, f.raw.source)]  # type: ignore[arg-type]
+
+    def to_fields(self) -> list[Value]:
+        head: list[Value] = [self.pid, self.mid, self.A, self.i1, self.i2, self.j]
+        if self.nsm:
+            head.append(self.nsm)
+        if self.k1 is None and self.k2 is None and not self.i12:
+            return head
+        tail: list[Value] = [self.k1, self.k2, self.i12 or None]
+        return head + [None] * (16 - len(head)) + tail
+
+
+def _section_dims(f: _Fields, kind: str, start: int) -> tuple[float, ...]:
+    n = SECTION_DIMS[kind]
+    return tuple(f.real(start + k, f"DIM{k + 1}") for k in range(n))
+
+
+def _section_type(f: _Fields) -> str:
+    kind = f.word(3, "TYPE")
+    if kind not in SECTION_DIMS:
+        raise f.fail(3, "TYPE", f"= {kind!r}: supported section types are {sorted(SECTION_DIMS)}")
+    group = f.word(2, "GROUP", "MSCBML0")
+    if group != "MSCBML0":
+        raise f.fail(2, "GROUP", f"= {group!r}: only the standard library MSCBML0")
+    return kind
+
+
+@dataclass(frozen=True)
+class Pbarl:
+    """PBARL with a library section (ROD: radius; TUBE: outer, inner radius)."""
+
+    pid: int
+    mid: int
+    kind: str
+    dims: tuple[float, ...]
+    nsm: float = 0.0
+    source: Source | None = field(default=None, compare=False, repr=False)
+
+    @classmethod
+    def parse(cls, f: _Fields) -> list[Pbarl]:
+        pid = f.id(0, "PID")
+        f.label = f"{f.raw.name} {pid}"
+        kind = _section_type(f)
+        dims = _section_dims(f, kind, 8)
+        nsm = f.real(8 + len(dims), "NSM", 0.0)
+        f.end(9 + len(dims))
+        return [cls(pid, f.id(1, "MID"), kind, dims, nsm, f.raw.source)]
+
+    def to_fields(self) -> list[Value]:
+        return [
+            self.pid,
+            self.mid,
+            "MSCBML0",
+            self.kind,
+            None,
+            None,
+            None,
+            None,
+            *self.dims,
+            self.nsm,
+        ]
+
+
+@dataclass(frozen=True)
+class Pbeaml(Pbarl):
+    """PBEAML with a constant section (every station equal to end A), read like PBARL."""
+
+    @classmethod
+    def parse(cls, f: _Fields) -> list[Pbeaml]:
+        pid = f.id(0, "PID")
+        f.label = f"PBEAML {pid}"
+        kind = _section_type(f)
+        dims = _section_dims(f, kind, 8)
+        n = len(dims)
+        nsm = f.real(8 + n, "NSM", 0.0)
+        i = 9 + n
+        while i < len(f.raw.fields):
+            f.word(i, "SO")
+            f.real(i + 1, "X/XB", 0.0)
+            station = tuple(f.real(i + 2 + k, f"DIM{k + 1}", dims[k]) for k in range(n))
+            if station != dims or f.real(i + 2 + n, "NSM", nsm) != nsm:
+                raise f.fail(i + 2, "DIM1", "tapered PBEAML sections are not supported")
+            i += 3 + n
+        return [cls(pid, f.id(1, "MID"), kind, dims, nsm, f.raw.source)]
+
+
+@dataclass(frozen=True)
+class Prod:
+    """PROD (read so that decks carrying an unused one load; CROD itself is not supported)."""
+
+    pid: int
+    mid: int
+    A: float
+    j: float = 0.0
+    source: Source | None = field(default=None, compare=False, repr=False)
+
+    @classmethod
+    def parse(cls, f: _Fields) -> list[Prod]:
+        pid = f.id(0, "PID")
+        f.label = f"PROD {pid}"
+        values = (f.real(2, "A"), f.real(3, "J", 0.0))
+        f.real(4, "C", 0.0)
+        f.real(5, "NSM", 0.0)
+        f.end(6)
+        return [cls(pid, f.id(1, "MID"), *values, f.raw.source)]
+
+    def to_fields(self) -> list[Value]:
+        return [self.pid, self.mid, self.A, self.j]
+
+
+@dataclass(frozen=True)
+class Pshell:
+    """PSHELL: thickness ``t`` with membrane MID1, bending MID2 and transverse shear MID3."""
+
+    pid: int
+    mid1: int | None
+    t: float
+    mid2: int | None
+    bending_ratio: float = 1.0
+    mid3: int | None = None
+    ts_t: float = 0.833333
+    nsm: float = 0.0
+    source: Source | None = field(default=None, compare=False, repr=False)
+
+    @classmethod
+    def parse(cls, f: _Fields) -> list[Pshell]:
+        pid = f.id(0, "PID")
+        f.label = f"PSHELL {pid}"
+        mid1 = f.int(1, "MID1", None)
+        t = f.real(2, "T")
+        mid2, ratio = f.int(3, "MID2", None), f.real(4, "12I/T**3", 1.0)
+        mid3, ts_t, nsm = f.int(5, "MID3", None), f.real(6, "TS/T", 0.833333), f.real(7, "NSM", 0.0)
+        f.real(8, "Z1", 0.0)
+        f.real(9, "Z2", 0.0)
+        f.zero(10, "MID4", "membrane-bending coupling")
+        f.end(11)
+        return [cls(pid, mid1, t, mid2, ratio, mid3, ts_t, nsm, f.raw.source)]
+
+    def to_fields(self) -> list[Value]:
+        out: list[Value] = [self.pid, self.mid1, self.t, self.mid2, self.bending_ratio, self.mid3]
+        if self.mid3 is not None:
+            out.append(self.ts_t)
+        if self.nsm:
+            out += [None] * (7 - len(out)) + [self.nsm]
+        return out
+
+
+@dataclass(frozen=True)
+class Mat1:
+    """MAT1: isotropic material; any two of E, G, nu (None when blank) define the third."""
+
+    mid: int
+    E: float | None
+    G: float | None
+    nu: float | None
+    rho: float = 0.0
+    source: Source | None = field(default=None, compare=False, repr=False)
+
+    @classmethod
+    def parse(cls, f: _Fields) -> list[Mat1]:
+        mid = f.id(0, "MID")
+        f.label = f"MAT1 {mid}"
+        E, G, nu = f.real(1, "E", None), f.real(2, "G", None), f.real(3, "NU", None)
+        if sum(v is not None for v in (E, G)) == 0:
+            raise f.fail(1, "E", "E and G are both blank")
+        if sum(v is not None for v in (E, G, nu)) < 2:
+            raise f.fail(1, "E", "at least two of E, G, NU are needed")
+        rho = f.real(4, "RHO", 0.0)
+        for i, name in ((5, "A"), (6, "TREF"), (7, "GE")):
+            f.real(i, name, 0.0)  # thermal expansion and structural damping: no effect on modes
+        for i, name in ((8, "ST"), (9, "SC"), (10, "SS")):
+            f.real(i, name, 0.0)
+        f.int(11, "MCSID", 0)
+        f.end(12)
+        return [cls(mid, E, G, nu, rho, f.raw.source)]
+
+    def to_fields(self) -> list[Value]:
+        return [self.mid, self.E, self.G, self.nu, self.rho]
+
+
+# ---------------------------------------------------------------- constraints and analysis
+@dataclass(frozen=True)
+class Spc:
+    """SPC: components of one grid fixed at zero in set ``sid`` (one record per grid)."""
+
+    sid: int
+    nid: int
+    components: str
+    source: Source | None = field(default=None, compare=False, repr=False)
+
+    @classmethod
+    def parse(cls, f: _Fields) -> list[Spc]:
+        sid = f.id(0, "SID")
+        f.label = f"SPC {sid}"
+        out = []
+        for i in (1, 4):
+            if i > 1 and not f.text(i):
+                continue
+            nid, comps = f.id(i, "G"), f.dofs(i + 1, "C")
+            f.zero(i + 2, "D", "enforced displacement")
+            out.append(cls(sid, nid, comps, f.raw.source))
+        f.end(7)
+        return out
+
+    def to_fields(self) -> list[Value]:
+        return [self.sid, self.nid, self.components]
+
+
+@dataclass(frozen=True)
+class Spc1:
+    """SPC1: the same components of several grids (``THRU`` ranges expanded)."""
+
+    sid: int
+    components: str
+    grids: tuple[int, ...]
+    source: Source | None = field(default=None, compare=False, repr=False)
+
+    @classmethod
+    def parse(cls, f: _Fields) -> list[Spc1]:
+        sid = f.id(0, "SID")
+        f.label = f"SPC1 {sid}"
+        comps = f.dofs(1, "C")
+        if f.text(3) == "THRU":
+            first, last = f.id(2, "G1"), f.id(4, "G2")
+            if last < first:
+                raise f.fail(4, "G2", f"THRU range {first}..{last} is empty")
+            f.end(5)
+            return [cls(sid, comps, tuple(range(first, last + 1)), f.raw.source)]
+        grids = tuple(f.id(i, "G") for i in range(2, len(f.raw.fields)) if f.text(i))
+        if not grids:
+            raise f.fail(2, "G1", "is missing")
+        return [cls(sid, comps, grids, f.raw.source)]
+
+    def to_fields(self) -> list[Value]:
+        return [self.sid, self.components, *self.grids]
+
+
+@dataclass(frozen=True)
+class Eigrl:
+    """EIGRL: Lanczos eigenvalue extraction between ``v1`` and ``v2`` Hz, or ``nd`` roots."""
+
+    sid: int
+    v1: float | None = None
+    v2: float | None = None
+    nd: int | None = None
+    norm: str = "MASS"
+    source: Source | None = field(default=None, compare=False, repr=False)
+
+    @classmethod
+    def parse(cls, f: _Fields) -> list[Eigrl]:
+        sid = f.id(0, "SID")
+        f.label = f"EIGRL {sid}"
+        v1, v2, nd = f.real(1, "V1", None), f.real(2, "V2", None), f.int(3, "ND", None)
+        f.int(4, "MSGLVL", 0)
+        f.int(5, "MAXSET", 0)
+        f.real(6, "SHFSCL", 0.0)
+        norm = f.word(7, "NORM", "MASS")
+        if norm not in ("MASS", "MAX"):
+            raise f.fail(7, "NORM", f"= {norm!r}: MASS or MAX")
+        return [cls(sid, v1, v2, nd, norm, f.raw.source)]
+
+    def to_fields(self) -> list[Value]:
+        return [self.sid, self.v1, self.v2, self.nd, None, None, None, self.norm]
+
+
+@dataclass(frozen=True)
+class Param:
+    """PARAM: a named parameter with an integer, real or character value."""
+
+    name: str
+    value: int | float | str
+    source: Source | None = field(default=None, compare=False, repr=False)
+
+    @classmethod
+    def parse(cls, f: _Fields) -> list[Param]:
+        name = f.word(0, "N")
+        if not name:
+            raise f.fail(0, "N", "is missing")
+        f.label = f"PARAM {name}"
+        text = f.text(1)
+        if not text:
+            raise f.fail(1, "V1", "is missing")
+        integer, real = parse_integer(text), parse_real(text)
+        value = integer if integer is not None else real if real is not None else text
+        return [cls(name, value, f.raw.source)]
+
+    def to_fields(self) -> list[Value]:
+        return [self.name, self.value]
+
+
+Card = (
+    Grid
+    | Cbar
+    | Cbeam
+    | Cquad4
+    | Ctria3
+    | Conm2
+    | Rbe2
+    | Pbar
+    | Pbarl
+    | Pbeaml
+    | Prod
+    | Pshell
+    | Mat1
+    | Spc
+    | Spc1
+    | Eigrl
+    | Param
+)
+
+CARD_TYPES: dict[str, Callable[[_Fields], list]] = {
+    "GRID": Grid.parse,
+    "CBAR": Cbar.parse,
+    "CBEAM": Cbeam.parse,
+    "CQUAD4": Cquad4.parse,
+    "CTRIA3": Ctria3.parse,
+    "CONM2": Conm2.parse,
+    "RBE2": Rbe2.parse,
+    "PBAR": Pbar.parse,
+    "PBARL": Pbarl.parse,
+    "PBEAML": Pbeaml.parse,
+    "PROD": Prod.parse,
+    "PSHELL": Pshell.parse,
+    "MAT1": Mat1.parse,
+    "SPC": Spc.parse,
+    "SPC1": Spc1.parse,
+    "EIGRL": Eigrl.parse,
+    "PARAM": Param.parse,
+}
+
+#: Card name written for each record type.
+CARD_NAMES = {
+    Grid: "GRID",
+    Cbar: "CBAR",
+    Cbeam: "CBEAM",
+    Cquad4: "CQUAD4",
+    Ctria3: "CTRIA3",
+    Conm2: "CONM2",
+    Rbe2: "RBE2",
+    Pbar: "PBAR",
+    Pbarl: "PBARL",
+    Pbeaml: "PBEAML",
+    Prod: "PROD",
+    Pshell: "PSHELL",
+    Mat1: "MAT1",
+    Spc: "SPC",
+    Spc1: "SPC1",
+    Eigrl: "EIGRL",
+    Param: "PARAM",
+}
+
+
+def parse_card(raw: RawCard) -> list:
+    """Typed records of one raw card; NastranError for a card outside the subset."""
+    try:
+        parser = CARD_TYPES[raw.name]
+    except KeyError:
+        raise NastranError(
+            f"card {raw.name} is not supported (supported: {', '.join(CARD_TYPES)}; "
+            f"skipped with a warning: {', '.join(SKIPPED_CARDS)})",
+            raw.source,
+        ) from None
+    return parser(_Fields(raw))

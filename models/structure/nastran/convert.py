@@ -1,0 +1,399 @@
+"""Conversion between NASTRAN card records and our FEModel (models.structure).
+
+Deck -> FEModel (``deck_to_model``)
+-----------------------------------
+* GRID -> node (deck order); PS -> SPC. CBAR (PBAR, PBARL) and CBEAM (PBEAML) -> beam with the
+  orientation vector X or the direction GA -> G0; PBAR I1 (plane 1, the plane of the
+  orientation vector) -> ``BeamSection.Iz``, I2 -> ``Iy``. CQUAD4/CTRIA3 + PSHELL -> shell.
+  CONM2 -> point mass (NASTRAN's -I21, -I31, -I32 off-diagonal convention). RBE2 (CM = 123456)
+  -> rigid link. SPC/SPC1 of the selected set -> SPC. MAT1 -> Material, checking that a given G
+  agrees with E / (2 (1 + nu)), the shear modulus our elements use.
+* Mass formulation (``mass="deck"``): PARAM COUPMASS > 0 gives "consistent", otherwise NASTRAN's
+  default "lumped" (half the bar mass on each end's translations, no rotary inertia). NASTRAN's
+  lumped CBEAM also carries the torsional inertia rho (I1 + I2) L / 2 at each end: with
+  ``cbeam_lumped_torsion=True`` (default) it is added as a point inertia about the member axis.
+* PARAM WTMASS scales every mass; AUTOSPC (NASTRAN's default YES) fixes grids that no element,
+  rigid link or SPC connects (their mass, if any, leaves the dynamics, as in NASTRAN).
+* Our beam is Euler-Bernoulli and our shell Kirchhoff (DKT): transverse shear flexibility
+  (PBAR K1/K2, the shear factors NASTRAN derives for PBARL/PBEAML library sections, PSHELL MID3)
+  is neglected with a warning (``transverse_shear="warn"``) or refused (``"error"``). For
+  slender members (length/radius above ~50) the effect on frequencies is below 0.1%.
+
+FEModel -> cards (``model_to_cards``)
+-------------------------------------
+GRID in ``node_ids`` order; one MAT1 per distinct Material (G left blank: NASTRAN derives the
+same E / (2 (1 + nu))); one PBAR per distinct (section, material) with K1/K2 blank (no shear
+flexibility, as our element); CBAR with the stored orientation vector; CQUAD4/CTRIA3 + PSHELL
+(MID3 blank: no transverse shear, as DKT); CONM2; RBE2 123456; SPC1 grouped by component;
+EIGRL up to the cutoff frequency with mass normalisation; PARAM COUPMASS 1 for consistent mass.
+Element ids are the FEModel's.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from models.structure.errors import FEError
+from models.structure.model import FEModel
+from models.structure.nastran.cards import (
+    Card,
+    Cbar,
+    Cbeam,
+    Conm2,
+    Cquad4,
+    Ctria3,
+    Eigrl,
+    Grid,
+    Mat1,
+    Param,
+    Pbar,
+    Pshell,
+    Rbe2,
+    Spc,
+    Spc1,
+)
+from models.structure.nastran.deck import Deck
+from models.structure.nastran.errors import NastranError, NastranWarning, Source
+from models.structure.properties import BeamSection, Material
+
+__all__ = [
+    "MASS_OPTIONS",
+    "SHEAR_OPTIONS",
+    "DeckModel",
+    "deck_to_model",
+    "model_to_cards",
+]
+
+MASS_OPTIONS = ("deck", "lumped", "consistent")
+SHEAR_OPTIONS = ("warn", "error")
+#: Relative tolerance on MAT1 G against E / (2 (1 + nu)) when all three are given.
+G_RTOL = 1e-3
+
+
+@dataclass(frozen=True)
+class DeckModel:
+    """An FEModel built from a deck, with the settings NASTRAN would analyse it with.
+
+    Attributes
+    ----------
+    model : FEModel
+    mass : {"lumped", "consistent"}
+        Pass as ``beam_mass`` and ``shell_mass`` to ``assemble``/``solve_modes``.
+    f_max_hz : float or None
+        Upper frequency of the selected EIGRL (V2), Hz (deck units).
+    n_modes : int or None
+        Number of roots requested by the selected EIGRL (ND).
+    notes : tuple of str
+        Approximations and automatic constraints applied (also issued as NastranWarning).
+    """
+
+    model: FEModel
+    mass: str
+    f_max_hz: float | None = None
+    n_modes: int | None = None
+    notes: tuple[str, ...] = field(default=(), compare=False)
+
+
+class _Builder:
+    """State of one deck -> FEModel conversion."""
+
+    def __init__(
+        self, deck: Deck, mass: str, transverse_shear: str, cbeam_torsion: bool, g_rtol: float
+    ) -> None:
+        self.deck, self.mass, self.shear_policy = deck, mass, transverse_shear
+        self.cbeam_torsion, self.g_rtol = cbeam_torsion, g_rtol
+        self.model = FEModel()
+        self.notes: list[str] = []
+        self.params = deck.params
+        self.wtmass = float(self._param("WTMASS", 1.0))
+        self._materials: dict[int, Material] = {}
+        self._sections: dict[int, BeamSection] = {}
+        self._shear_noted: set[int] = set()
+
+    def _param(self, name: str, default):
+        p = self.params.get(name)
+        return default if p is None else p.value
+
+    def note(self, message: str, source: Source | None) -> None:
+        text = f"{source}: {message}" if source is not None else message
+        self.notes.append(text)
+        warnings.warn(text, NastranWarning, stacklevel=4)
+
+    def guard(self, card: Card, action: Callable[[], object]) -> object:
+        """Run ``action``, turning an FEError into a NastranError located at ``card``."""
+        try:
+            return action()
+        except FEError as exc:
+            raise NastranError(f"{type(card).__name__.upper()}: {exc}", card.source) from None
+
+    # ------------------------------------------------------------ materials, sections
+    def material(self, mid: int) -> Material:
+        if mid not in self._materials:
+            self._materials[mid] = self._material(self.deck.materials[mid])
+        return self._materials[mid]
+
+    def _material(self, m: Mat1) -> Material:
+        E, G, nu = m.E, m.G, m.nu
+        if E is None:
+            E = 2.0 * G * (1.0 + nu)
+        elif nu is None:
+            nu = E / (2.0 * G) - 1.0
+        elif G is not None and abs(G - E / (2.0 * (1.0 + nu))) > self.g_rtol * abs(G):
+            raise NastranError(
+                f"MAT1 {m.mid}: G = {G:g} differs from E / (2 (1 + NU)) = "
+                f"{E / (2.0 * (1.0 + nu)):g} by more than {self.g_rtol:g} (relative); our "
+                "elements derive G from E and NU",
+                m.source,
+            )
+        return self.guard(m, lambda: Material(E=E, nu=nu, rho=m.rho * self.wtmass))
+
+    def shear(self, pid: int, message: str, source: Source | None) -> None:
+        if pid in self._shear_noted:
+            return
+        self._shear_noted.add(pid)
+        text = f"{message}; our element neglects transverse shear flexibility"
+        if self.shear_policy == "error":
+            raise NastranError(f"{text} (transverse_shear='error')", source)
+        self.note(text, source)
+
+    def section(self, pid: int) -> BeamSection:
+        if pid not in self._sections:
+            self._sections[pid] = self._section(self.deck.properties[pid])
+        return self._sections[pid]
+
+    def _section(self, p: Card) -> BeamSection:
+        name = type(p).__name__.upper()
+        if isinstance(p, Pbar):
+            if p.nsm or p.i12:
+                raise NastranError(f"PBAR {p.pid}: NSM and I12 must be 0 (not supported)", p.source)
+            if p.k1 is not None or p.k2 is not None:
+                self.shear(p.pid, f"PBAR {p.pid} has shear factors K1/K2", p.source)
+            return self.guard(p, lambda: BeamSection(A=p.A, Iy=p.i2, Iz=p.i1, J=p.j))
+        if p.nsm:
+            raise NastranError(f"{name} {p.pid}: NSM must be 0 (not supported)", p.source)
+        self.shear(
+            p.pid,
+            f"{name} {p.pid} {p.kind}: NASTRAN derives shear factors for library sections "
+            "(K1 = K2 = 0.9 for ROD in the reference run)",
+            p.source,
+        )
+        r = p.dims[0]
+        r_in = p.dims[1] if p.kind == "TUBE" else 0.0
+        if not 0.0 <= r_in < r:
+            raise NastranError(f"{name} {p.pid}: need 0 <= inner < outer radius", p.source)
+        inertia = np.pi * (r**4 - r_in**4) / 4.0
+        area = np.pi * (r**2 - r_in**2)
+        return self.guard(p, lambda: BeamSection(A=area, Iy=inertia, Iz=inertia, J=2 * inertia))
+
+    # ------------------------------------------------------------ model pieces
+    def grids(self) -> None:
+        for g in self.deck.of_type(Grid):
+            self.guard(g, lambda g=g: self.model.add_node(g.nid, g.xyz))
+            if g.ps:
+                self.model.add_spc(g.nid, g.ps)
+
+    def beams(self) -> None:
+        xyz = {g.nid: np.array(g.xyz) for g in self.deck.of_type(Grid)}
+        for b in self.deck.of_type(Cbar) + self.deck.of_type(Cbeam):
+            v = np.array(b.x) if b.x is not None else xyz[b.g0] - xyz[b.ga]
+            sec = self.section(b.pid)
+            mat = self.material(self.deck.properties[b.pid].mid)
+            self.guard(b, lambda b=b, v=v, s=sec, m=mat: self.model.add_beam(b.ga, b.gb, s, m, v))
+            if type(b) is Cbeam and self.mass == "lumped" and self.cbeam_torsion:
+                axis = xyz[b.gb] - xyz[b.ga]
+                length = float(np.linalg.norm(axis))
+                e = axis / length
+                inertia = mat.rho * sec.Ip * length / 2.0 * np.outer(e, e)
+                for nid in (b.ga, b.gb):
+                    self.guard(b, lambda n=nid, t=inertia: self.model.add_mass(n, 0.0, inertia=t))
+
+    def shells(self) -> None:
+        for s in self.deck.of_type(Cquad4) + self.deck.of_type(Ctria3):
+            p = self.deck.properties[s.pid]
+            if p.mid1 is None or p.mid2 != p.mid1 or p.bending_ratio != 1.0 or p.nsm:
+                raise NastranError(
+                    f"PSHELL {p.pid}: only MID2 = MID1, 12I/T**3 = 1 and NSM = 0 are supported "
+                    "(isotropic plate with membrane and bending)",
+                    p.source,
+                )
+            if p.mid3 is not None:
+                self.shear(p.pid, f"PSHELL {p.pid} has MID3 (transverse shear)", p.source)
+            mat = self.material(p.mid1)
+            self.guard(s, lambda s=s, p=p, m=mat: self.model.add_shell(s.nodes, p.t, m))
+        if self.deck.of_type(Cquad4) + self.deck.of_type(Ctria3) and "K6ROT" in self.params:
+            self.note(
+                "PARAM K6ROT ignored: our shells have their own drilling stiffness",
+                self.params["K6ROT"].source,
+            )
+
+    def masses(self) -> None:
+        xyz = {g.nid: np.array(g.xyz) for g in self.deck.of_type(Grid)}
+        w = self.wtmass
+        for c in self.deck.of_type(Conm2):
+            i11, i21, i22, i31, i32, i33 = c.inertia
+            tensor = w * np.array([[i11, -i21, -i31], [-i21, i22, -i32], [-i31, -i32, i33]])
+            offset = np.array(c.x) - (xyz[c.nid] if c.cid == -1 else 0.0)
+            self.guard(
+                c, lambda c=c, t=tensor, o=offset: self.model.add_mass(c.nid, w * c.mass, t, o)
+            )
+
+    def rigids(self) -> None:
+        for r in self.deck.of_type(Rbe2):
+            if r.cm != "123456":
+                raise NastranError(
+                    f"RBE2 {r.eid}: CM = {r.cm} is not supported (only 123456)", r.source
+                )
+            self.guard(r, lambda r=r: self.model.add_rigid(r.gn, r.gm))
+
+    def spcs(self, spc_set: int | None) -> None:
+        records = self.deck.of_type(Spc) + self.deck.of_type(Spc1)
+        sids = sorted({s.sid for s in records})
+        chosen = spc_set if spc_set is not None else self.deck.spc_set
+        if chosen is None and len(sids) > 1:
+            raise NastranError(f"SPC sets {sids} defined but none selected: pass spc_set")
+        if chosen is None and sids:
+            chosen = sids[0]
+            self.note(f"no SPC selected in the case control: using SPC set {chosen}", None)
+        if chosen is not None and chosen not in sids:
+            raise NastranError(f"SPC set {chosen} is selected but not defined (sets: {sids})")
+        for s in records:
+            if s.sid == chosen:
+                for nid in (s.nid,) if isinstance(s, Spc) else s.grids:
+                    self.model.add_spc(nid, s.components)
+
+    def autospc(self) -> None:
+        connected = {n for b in self.model.beams for n in (b.n1, b.n2)}
+        connected |= {n for s in self.model.shells for n in s.nodes}
+        connected |= {n for r in self.model.rigids for n in (r.independent, *r.dependents)}
+        free = [
+            n
+            for n in self.model.node_ids
+            if n not in connected and len(self.model.spcs.get(n, ())) < 6
+        ]
+        if not free:
+            return
+        if str(self._param("AUTOSPC", "YES")).upper() == "NO":
+            raise NastranError(f"grids {free} are not connected and PARAM AUTOSPC is NO")
+        for n in free:
+            self.model.add_spc(n, "123456")
+        self.note(f"AUTOSPC: unconnected grids {free} fixed in all 6 DOF", None)
+
+    def eigrl(self) -> Eigrl | None:
+        methods = {e.sid: e for e in self.deck.of_type(Eigrl)}
+        if self.deck.method_set is not None:
+            return methods.get(self.deck.method_set)
+        return next(iter(methods.values())) if len(methods) == 1 else None
+
+
+def deck_to_model(
+    deck: Deck,
+    mass: str = "deck",
+    spc_set: int | None = None,
+    transverse_shear: str = "warn",
+    cbeam_lumped_torsion: bool = True,
+    g_rtol: float = G_RTOL,
+) -> DeckModel:
+    """Build our FEModel from a parsed deck (see the module docstring for the mapping).
+
+    Parameters
+    ----------
+    deck : Deck
+    mass : {"deck", "lumped", "consistent"}
+        "deck" follows PARAM COUPMASS (NASTRAN default: lumped).
+    spc_set : int, optional
+        SPC set to apply; default the case-control selection (or the only set defined).
+    transverse_shear : {"warn", "error"}
+        What to do with transverse shear flexibility our elements cannot represent.
+    cbeam_lumped_torsion : bool
+        Add NASTRAN's lumped CBEAM torsional inertia when the mass is lumped.
+    g_rtol : float
+        Accepted relative mismatch of a given MAT1 G against E / (2 (1 + nu)).
+
+    Raises
+    ------
+    NastranError
+        Unsupported data or an FE-level error, located at the offending card.
+    """
+    if mass not in MASS_OPTIONS:
+        raise ValueError(f"mass must be one of {MASS_OPTIONS}, got {mass!r}")
+    if transverse_shear not in SHEAR_OPTIONS:
+        raise ValueError(
+            f"transverse_shear must be one of {SHEAR_OPTIONS}, got {transverse_shear!r}"
+        )
+    if mass == "deck":
+        coupmass = deck.params.get("COUPMASS")
+        mass = "consistent" if coupmass is not None and float(coupmass.value) > 0 else "lumped"
+    b = _Builder(deck, mass, transverse_shear, cbeam_lumped_torsion, g_rtol)
+    b.grids()
+    b.beams()
+    b.shells()
+    b.masses()
+    b.rigids()
+    b.spcs(spc_set)
+    b.autospc()
+    e = b.eigrl()
+    return DeckModel(b.model, mass, e.v2 if e else None, e.nd if e else None, tuple(b.notes))
+
+
+# ---------------------------------------------------------------- FEModel -> cards
+def _conm2_inertia(tensor: np.ndarray) -> tuple[float, ...]:
+    t = np.asarray(tensor, dtype=float)
+    return (t[0, 0], -t[1, 0], t[1, 1], -t[2, 0], -t[2, 1], t[2, 2])
+
+
+def model_to_cards(model: FEModel, f_max_hz: float, mass: str = "consistent") -> list[Card]:
+    """Card records for ``model`` analysed up to ``f_max_hz`` with ``mass`` ("consistent" or
+    "lumped"); SPCs in set 1, EIGRL set 1 (mass-normalised), PARAM GRDPNT 0 for the weight table.
+    """
+    if mass not in ("consistent", "lumped"):
+        raise ValueError(f"mass must be 'consistent' or 'lumped', got {mass!r}")
+    if not (np.isfinite(f_max_hz) and f_max_hz > 0):
+        raise ValueError(f"f_max_hz must be positive, got {f_max_hz!r}")
+    cards: list[Card] = [Param("GRDPNT", 0)]
+    if mass == "consistent":
+        cards.append(Param("COUPMASS", 1))
+    cards.append(Eigrl(1, None, float(f_max_hz), None, "MASS"))
+    cards += [
+        Grid(n, tuple(float(c) for c in xyz))
+        for n, xyz in zip(model.node_ids, model.coordinates, strict=True)
+    ]
+    mids: dict[Material, int] = {}
+    pids: dict[tuple, int] = {}
+
+    def mid_of(m: Material) -> int:
+        return mids.setdefault(m, len(mids) + 1)
+
+    def pid_of(key: tuple) -> int:
+        return pids.setdefault(key, len(pids) + 1)
+
+    elements: list[Card] = []
+    for b in model.beams:
+        pid = pid_of(("bar", b.section, mid_of(b.material)))
+        elements.append(Cbar(b.eid, pid, b.n1, b.n2, tuple(float(v) for v in b.orientation)))
+    for s in model.shells:
+        pid = pid_of(("shell", s.thickness, mid_of(s.material)))
+        kind = Cquad4 if len(s.nodes) == 4 else Ctria3
+        elements.append(kind(s.eid, pid, s.nodes))
+    for r in model.rigids:
+        elements.append(Rbe2(r.eid, r.independent, "123456", r.dependents))
+    for p in model.masses:
+        x = tuple(float(v) for v in p.offset)
+        elements.append(Conm2(p.eid, p.nid, p.mass, x, _conm2_inertia(p.inertia)))
+    cards += sorted(elements, key=lambda e: e.eid)
+    for key, pid in pids.items():
+        if key[0] == "bar":
+            sec = key[1]
+            cards.append(Pbar(pid, key[2], sec.A, sec.Iz, sec.Iy, sec.J))
+        else:
+            cards.append(Pshell(pid, key[2], key[1], key[2]))
+    cards += [Mat1(mid, m.E, None, m.nu, m.rho) for m, mid in mids.items()]
+    by_components: dict[str, list[int]] = {}
+    for nid, dofs in model.spcs.items():
+        comps = "".join(str(d + 1) for d in sorted(dofs))
+        by_components.setdefault(comps, []).append(nid)
+    cards += [Spc1(1, comps, tuple(grids)) for comps, grids in sorted(by_components.items())]
+    return cards
