@@ -192,6 +192,11 @@ def _intersect_and_reflect(
 
 
 def _conic_distance(s: ConicMirror, pl: np.ndarray, dl: np.ndarray) -> np.ndarray:
+    """Distance to the conic along each ray: the nearest positive root on the vertex branch.
+
+    The vertex branch is where 1 - c (1 + K) z > 0 (it holds the vertex; it excludes the far
+    half of a sphere or ellipsoid and the second sheet of a hyperboloid).
+    """
     c, k1 = s.curvature, 1.0 + s.conic
     w = np.array([1.0, 1.0, k1])
     a = c * np.sum(w * dl * dl, axis=1)
@@ -199,18 +204,33 @@ def _conic_distance(s: ConicMirror, pl: np.ndarray, dl: np.ndarray) -> np.ndarra
     cc = c * np.sum(w * pl * pl, axis=1) - 2.0 * pl[:, 2]
     disc = b * b - a * cc
     if np.any(np.real(disc) < 0):
-        raise NoIntersectionError(
-            f"surface {s.name!r}: ray has no real intersection with the conic"
-        )
-    sign = np.where(np.real(b) >= 0, 1.0, -1.0)
-    denom = b + sign * np.sqrt(disc)
-    if np.any(np.real(denom) == 0):
-        raise NoIntersectionError(f"surface {s.name!r}: ray is tangent to the conic axis branch")
-    t = -cc / denom
+        raise NoIntersectionError(f"surface {s.name!r}: a ray has no real intersection")
+    # numerically stable pair of roots of a t^2 + 2 b t + cc = 0
+    q = -(b + np.where(np.real(b) >= 0, 1.0, -1.0) * np.sqrt(disc))
+    big = np.abs(np.real(a)) > 1e-14 * np.abs(np.real(q)) + 1e-300
+    roots = [
+        np.where(big, q / np.where(big, a, 1.0), np.inf),
+        np.where(np.real(q) != 0, cc / np.where(np.real(q) != 0, q, 1.0), np.inf),
+    ]
+    finite = [np.isfinite(np.real(t)) for t in roots]
+    on_branch = [
+        ok & (np.real(1.0 - c * k1 * (pl[:, 2] + np.where(ok, t, 0.0) * dl[:, 2])) > 0)
+        for t, ok in zip(roots, finite, strict=True)
+    ]
+    ahead = [ok & (np.real(t) > 0) for t, ok in zip(roots, on_branch, strict=True)]
+    first = ahead[0] & (~ahead[1] | (np.real(roots[0]) < np.real(roots[1])))
+    t = np.where(first, roots[0], roots[1])
+    found = ahead[0] | ahead[1]
+    if not np.all(found):
+        if np.any((on_branch[0] | on_branch[1]) & ~found):
+            raise SurfaceBehindError(
+                f"surface {s.name!r} lies behind the previous surface along the ray"
+            )
+        raise NoIntersectionError(f"surface {s.name!r}: a ray misses the conic's vertex branch")
     # one Newton step on F(p + t d) = c (w.q^2) - 2 q_z, dF/dt = grad F . d
-    q = pl + t[:, None] * dl
-    f = c * np.sum(w * q * q, axis=1) - 2.0 * q[:, 2]
-    df = 2.0 * c * np.sum(w * q * dl, axis=1) - 2.0 * dl[:, 2]
+    hit = pl + t[:, None] * dl
+    f = c * np.sum(w * hit * hit, axis=1) - 2.0 * hit[:, 2]
+    df = 2.0 * c * np.sum(w * hit * dl, axis=1) - 2.0 * dl[:, 2]
     return t - f / df
 
 
