@@ -1,0 +1,462 @@
+"""Rational shaping filter of the RWA broadband spectrum, for state-space and time-domain use.
+
+The filter is driven by unit white noise (one-sided PSD 1 per Hz on every input, so its output PSD
+is ``H H^H``; Lyapunov intensity 1/2, see `blocks.spectra`). Per wheel, each of the three scalar
+spectra (radial force, axial force, radial torque; one axis) is realised as
+
+    y = F(s) sum_k sqrt(c_k) B_k(s) w_k,    B_k = 2 z_k w_k s / (s^2 + 2 z_k w_k s + w_k^2),
+
+a bank of ``n_resonators`` band-pass resonators with independent noises (centres spread linearly
+over the band, bandwidths equal to their spacing, weights ``c_k >= 0`` by non-negative least
+squares) followed by a common ``F(s) = s^2 / (s + w_h)^2`` that keeps the f^4 fall-off of the
+wheel spectrum towards zero frequency (so the filter, like the data, puts almost no power in the
+attitude-control band). The bank is stable with all zeros at s = 0 (minimum phase in the wide
+sense); its PSD is positive by construction.
+
+The radial quadrature pair: ``Fx = A1(s) y``, ``Fy = A2(s) y`` with two all-pass chains of
+``allpass_sections`` first-order sections each whose phase difference is fitted to -90 deg
+(``Fy`` lags ``Fx``, right-handed spin) over the band where the radial power lies; ``|A| = 1`` so
+the auto-spectra are untouched and ``S_FxFy = 1j exp(1j e(f)) S_FxFx`` with phase error ``e``.
+Radial torque uses the same pair. Each wheel has its own noises; outputs are mapped to the body
+frame at the RWA node by the mount transforms.
+
+A low-order fit is rough: the spectrum rises as f^4 and has sharp band edges. `ShapingFilter.fit`
+reports the honest error: the relative error in output RMS on a reference modal plant.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import control
+import numpy as np
+import scipy.linalg
+from scipy.optimize import least_squares, nnls
+
+from models.disturbances.assembly import WheelAssembly
+from models.disturbances.broadband import SpeedRange, table_psd
+from models.disturbances.errors import DisturbanceError
+from models.disturbances.reference_plant import ModalPlant
+from models.disturbances.variance import response_variance
+from models.disturbances.wheel import CHANNELS, HarmonicTable
+
+__all__ = [
+    "DEFAULT_REFERENCE",
+    "QuadraturePair",
+    "ResonatorFit",
+    "ShapingFilter",
+    "ShapingOptions",
+    "fit_quadrature_pair",
+    "fit_resonator_bank",
+    "fit_shaping_filter",
+]
+
+_SS = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+DEFAULT_REFERENCE = ModalPlant()
+"""Default reference plant of the fit report (`ModalPlant` defaults: 8 modes, zeta 0.01)."""
+
+
+@dataclass(frozen=True)
+class ShapingOptions:
+    """Choices of the shaping-filter fit.
+
+    Attributes
+    ----------
+    n_resonators : int
+        Resonators per scalar spectrum (the order: each adds 2 states and 1 noise input); 40.
+    allpass_sections : int
+        First-order sections in each all-pass chain of the quadrature pair; 5.
+    highpass_hz : float
+        Corner of the common ``s^2 / (s + w_h)^2`` factor, Hz; 20 (below the first band edge).
+    floor : float
+        Weighting of the least-squares fit: residuals divided by ``S + floor * max S`` (0:
+        relative error, large: absolute error); 1.
+    df_hz : float
+        Spacing of the fitting grid, Hz; 0.1.
+    """
+
+    n_resonators: int = 40
+    allpass_sections: int = 5
+    highpass_hz: float = 20.0
+    floor: float = 1.0
+    df_hz: float = 0.1
+
+    def __post_init__(self) -> None:
+        for name in ("n_resonators", "allpass_sections"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or isinstance(v, bool) or v < 1:
+                raise DisturbanceError(
+                    f"ShapingOptions.{name} must be a positive integer, got {v!r}"
+                )
+        for name in ("highpass_hz", "df_hz"):
+            if not getattr(self, name) > 0.0:
+                raise DisturbanceError(
+                    f"ShapingOptions.{name} must be > 0, got {getattr(self, name)}"
+                )
+        if not self.floor >= 0.0:
+            raise DisturbanceError(f"ShapingOptions.floor must be >= 0, got {self.floor}")
+
+
+@dataclass(frozen=True)
+class ResonatorFit:
+    """Resonator-bank fit of one scalar one-sided PSD.
+
+    Attributes
+    ----------
+    centers_hz, damping, weights : ndarray
+        Resonator centres (Hz), damping ratios and PSD weights ``c_k`` (units^2/Hz).
+    highpass_hz : float
+        Corner of the common ``s^2 / (s + w_h)^2`` factor, Hz.
+    variance_error : float
+        Relative error of the total variance of the fitted PSD (integrated to 3x the band top).
+    """
+
+    centers_hz: np.ndarray
+    damping: np.ndarray
+    weights: np.ndarray
+    highpass_hz: float
+    variance_error: float
+
+    def psd(self, f_hz: np.ndarray) -> np.ndarray:
+        """Fitted one-sided PSD, shape of ``f_hz``."""
+        f = np.asarray(f_hz, dtype=float)
+        return (
+            _bank_basis(f, self.centers_hz, self.damping)
+            @ self.weights
+            * _highpass2(f, self.highpass_hz)
+        )
+
+    def realization(self) -> _SS:
+        """(A, B, C, D) from ``n_resonators`` unit white noises to the scalar signal."""
+        w = 2.0 * np.pi * self.centers_hz
+        n = w.size
+        A = np.zeros((2 * n, 2 * n))
+        B = np.zeros((2 * n, n))
+        C = np.zeros((1, 2 * n))
+        for k in range(n):
+            A[2 * k : 2 * k + 2, 2 * k : 2 * k + 2] = _biquad_a(w[k], self.damping[k])
+            B[2 * k + 1, k] = 1.0
+            C[0, 2 * k + 1] = 2.0 * self.damping[k] * w[k] * np.sqrt(self.weights[k])
+        wh = 2.0 * np.pi * self.highpass_hz
+        hp = (_biquad_a(wh, 1.0), np.array([[0.0], [1.0]]), np.array([[-wh, -2.0 * wh]]), np.eye(1))
+        return _series((A, B, C, np.zeros((1, n))), hp)
+
+
+@dataclass(frozen=True)
+class QuadraturePair:
+    """Two all-pass chains ``A_j(s) = prod (p - s) / (p + s)`` with ~90 deg phase difference.
+
+    Attributes
+    ----------
+    poles_lead, poles_lag : ndarray
+        Section corners (rad/s) of the leading (Fx) and lagging (Fy) chain.
+    max_phase_error_deg : float
+        Largest deviation of the phase difference from -90 deg over the fitted band, deg.
+    band_hz : tuple of float
+        Band over which the pair was fitted, Hz.
+    """
+
+    poles_lead: np.ndarray
+    poles_lag: np.ndarray
+    max_phase_error_deg: float
+    band_hz: tuple[float, float]
+
+    def phase_difference(self, f_hz: np.ndarray) -> np.ndarray:
+        """``arg A_lag - arg A_lead`` at ``f_hz``, rad (target -pi/2)."""
+        return _allpass_phase(f_hz, self.poles_lag) - _allpass_phase(f_hz, self.poles_lead)
+
+    def realizations(self) -> tuple[_SS, _SS]:
+        """(A, B, C, D) of the lead and lag chains (SISO)."""
+        return _allpass_ss(self.poles_lead), _allpass_ss(self.poles_lag)
+
+
+def fit_resonator_bank(
+    psd_fn, band_hz: tuple[float, float], options: ShapingOptions = ShapingOptions()
+) -> ResonatorFit:
+    """Fit a resonator bank to a scalar one-sided PSD that is zero outside ``band_hz``.
+
+    Parameters
+    ----------
+    psd_fn : callable
+        ``psd_fn(f_hz) -> (n_f,)`` one-sided PSD.
+    band_hz : (float, float)
+        Lowest and highest frequency with power, Hz.
+    options : ShapingOptions
+        Order and weighting.
+    """
+    lo, hi = band_hz
+    if not 0.0 <= lo < hi:
+        raise DisturbanceError(f"band_hz must satisfy 0 <= lo < hi, got {band_hz}")
+    n = options.n_resonators
+    f = np.arange(1, int(np.ceil(1.5 * hi / options.df_hz)) + 1) * options.df_hz
+    p = np.asarray(psd_fn(f), dtype=float)
+    target = p / _highpass2(f, options.highpass_hz)
+    spacing = (hi - lo) / n
+    centers = lo + spacing * (np.arange(n) + 1.0)
+    damping = np.minimum(spacing / (2.0 * centers), 0.7)
+    basis = _bank_basis(f, centers, damping)
+    wt = 1.0 / (target + options.floor * target.max())
+    weights, _ = nnls(basis * wt[:, None], target * wt, maxiter=50 * n)
+    fit = ResonatorFit(centers, damping, weights, options.highpass_hz, 0.0)
+    f_all = np.arange(1, int(np.ceil(3.0 * hi / options.df_hz)) + 1) * options.df_hz
+    exact = np.trapezoid(psd_fn(f_all), f_all)
+    err = np.trapezoid(fit.psd(f_all), f_all) / exact - 1.0
+    return ResonatorFit(centers, damping, weights, options.highpass_hz, float(err))
+
+
+def fit_quadrature_pair(weight_fn, band_hz: tuple[float, float], sections: int) -> QuadraturePair:
+    """Fit two all-pass chains whose phase difference is -90 deg over ``band_hz``.
+
+    Parameters
+    ----------
+    weight_fn : callable
+        ``weight_fn(f_hz) -> (n_f,)`` non-negative weight (e.g. the radial PSD): the phase error
+        is minimised in the weighted least-squares sense.
+    band_hz : (float, float)
+        Band of the fit, Hz (> 0).
+    sections : int
+        First-order sections per chain.
+    """
+    lo, hi = band_hz
+    if not 0.0 < lo < hi:
+        raise DisturbanceError(f"quadrature band must satisfy 0 < lo < hi, got {band_hz}")
+    f = np.geomspace(lo, hi, 400)
+    wt = np.sqrt(np.maximum(np.asarray(weight_fn(f), dtype=float), 0.0))
+    wt = wt / wt.max() + 1e-3
+    corners = np.log(2.0 * np.pi * np.geomspace(lo, hi, 2 * sections))
+
+    def residual(x: np.ndarray) -> np.ndarray:
+        lag, lead = np.exp(x[0::2]), np.exp(x[1::2])
+        return wt * (_allpass_phase(f, lag) - _allpass_phase(f, lead) + np.pi / 2.0)
+
+    sol = least_squares(residual, corners, method="lm", max_nfev=2000 * sections)
+    lag, lead = np.sort(np.exp(sol.x[0::2])), np.sort(np.exp(sol.x[1::2]))
+    err = _allpass_phase(f, lag) - _allpass_phase(f, lead) + np.pi / 2.0
+    return QuadraturePair(lead, lag, float(np.degrees(np.max(np.abs(err)))), (lo, hi))
+
+
+@dataclass(frozen=True)
+class ShapingFilter:
+    """Shaping filter of a wheel assembly and its fit report.
+
+    Attributes
+    ----------
+    statespace : control.StateSpace
+        Unit-white-noise inputs (one-sided PSD 1 per Hz) to the six RWA channels (body frame).
+    fits : dict of str to ResonatorFit
+        Scalar fits of ``radial_force``, ``axial_force``, ``radial_torque``.
+    pair : QuadraturePair
+        All-pass pair of the radial channels.
+    options : ShapingOptions
+        Options used.
+    reference_rms_error : ndarray
+        Relative error of each reference-plant output RMS, ``rms_fit / rms_exact - 1``.
+    reference_plant : ModalPlant
+        The reference plant of that error.
+    """
+
+    statespace: control.StateSpace
+    fits: dict[str, ResonatorFit]
+    pair: QuadraturePair
+    options: ShapingOptions
+    reference_rms_error: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    reference_plant: ModalPlant | None = None
+
+    @property
+    def n_states(self) -> int:
+        """Number of states."""
+        return self.statespace.nstates
+
+    def response(self, f_hz: np.ndarray) -> np.ndarray:
+        """Frequency response ``H(2j pi f)``, shape (n_f, 6, n_noise)."""
+        A, B, C, D = (
+            np.asarray(m)
+            for m in (self.statespace.A, self.statespace.B, self.statespace.C, self.statespace.D)
+        )
+        return _ss_response(A, B, C, D, np.asarray(f_hz, dtype=float))
+
+    def psd(self, f_hz: np.ndarray) -> np.ndarray:
+        """Fitted one-sided PSD matrix ``H H^H``, shape (n_f, 6, 6)."""
+        H = self.response(f_hz)
+        return H @ np.conj(np.transpose(H, (0, 2, 1)))
+
+    def covariance(self) -> np.ndarray:
+        """Output covariance of the filter by Lyapunov (noise intensity 1/2), shape (6, 6)."""
+        return _lyapunov_output(self.statespace, np.eye(self.statespace.C.shape[0]))
+
+
+def fit_shaping_filter(
+    assembly: WheelAssembly,
+    options: ShapingOptions = ShapingOptions(),
+    reference: ModalPlant | None = DEFAULT_REFERENCE,
+) -> ShapingFilter:
+    """Fit the shaping filter of ``assembly`` and report its error on ``reference``.
+
+    Parameters
+    ----------
+    assembly : WheelAssembly
+        Wheels, mounts and speed range.
+    options : ShapingOptions
+        Order (``n_resonators``, ``allpass_sections``) and fit settings.
+    reference : ModalPlant or None
+        Plant on which the relative RMS error is reported (None: skip).
+    """
+    wheel, speeds = assembly.wheel, assembly.speeds
+    fits = {}
+    for name in ("radial_force", "axial_force", "radial_torque"):
+        table = getattr(wheel, name)
+        fits[name] = fit_resonator_bank(_psd_of(table, speeds), _band(table, speeds), options)
+    radial_band = (
+        max(speeds.lo_rpm * 1.0 / 60.0, 0.02 * _band(wheel.radial_force, speeds)[1]),
+        max(_band(wheel.radial_force, speeds)[1], _band(wheel.radial_torque, speeds)[1]),
+    )
+    pair = fit_quadrature_pair(
+        lambda f: (
+            _normalised(table_psd(wheel.radial_force, f, speeds))
+            + _normalised(table_psd(wheel.radial_torque, f, speeds))
+        ),
+        radial_band,
+        options.allpass_sections,
+    )
+    blocks = [_wheel_filter(fits, pair, m.spin_sense, m.transform) for m in assembly.mounts]
+    A = scipy.linalg.block_diag(*[b[0] for b in blocks])
+    B = scipy.linalg.block_diag(*[b[1] for b in blocks])
+    C = np.hstack([b[2] for b in blocks])
+    D = np.hstack([b[3] for b in blocks])
+    sys = control.ss(
+        A, B, C, D, outputs=list(CHANNELS), inputs=[f"w{k}" for k in range(B.shape[1])]
+    )
+    shaping = ShapingFilter(sys, fits, pair, options)
+    if reference is None:
+        return shaping
+    return ShapingFilter(
+        sys, fits, pair, options, reference_rms_error(shaping, assembly, reference), reference
+    )
+
+
+def reference_rms_error(
+    shaping: ShapingFilter, assembly: WheelAssembly, plant: ModalPlant
+) -> np.ndarray:
+    """``rms_fit / rms_exact - 1`` per output of ``plant``.
+
+    The exact RMS integrates the tabulated PSD between its band edges (Gauss-Legendre); the fitted
+    RMS is the Lyapunov solution of plant x filter, so it includes the fit's out-of-band tail.
+    """
+    top = float(assembly.band_edges().max())
+    step = min(0.25, plant.damping * min(plant.mode_frequencies_hz) / 2.0)
+    exact = response_variance(plant, assembly.psd, assembly.band_edges(), 1.05 * top, step)
+    series = control.series(shaping.statespace, plant.statespace())
+    fitted = np.diag(_lyapunov_output(series, np.eye(plant.n_outputs)))
+    return np.sqrt(fitted / exact) - 1.0
+
+
+# ----- helpers ---------------------------------------------------------------------------------
+def _wheel_filter(
+    fits: dict[str, ResonatorFit], pair: QuadraturePair, spin: int, transform: np.ndarray
+) -> _SS:
+    """One wheel: 3 banks -> (Fx, Fy) pair, Fz, (Tx, Ty) pair; mapped by ``transform``."""
+    lead, lag = pair.realizations()
+    first, second = (lead, lag) if spin == 1 else (lag, lead)
+    parts = [
+        _fanout(fits["radial_force"].realization(), first, second),
+        fits["axial_force"].realization(),
+        _fanout(fits["radial_torque"].realization(), first, second),
+    ]
+    A = scipy.linalg.block_diag(*[p[0] for p in parts])
+    B = scipy.linalg.block_diag(*[p[1] for p in parts])
+    C_wheel = scipy.linalg.block_diag(*[p[2] for p in parts])
+    D_wheel = scipy.linalg.block_diag(*[p[3] for p in parts])
+    # rows so far: Fx, Fy, Fz, Tx, Ty; Tz has no harmonic term
+    C_wheel = np.vstack([C_wheel, np.zeros((1, C_wheel.shape[1]))])
+    D_wheel = np.vstack([D_wheel, np.zeros((1, D_wheel.shape[1]))])
+    return A, B, transform @ C_wheel, transform @ D_wheel
+
+
+def _fanout(source: _SS, first: _SS, second: _SS) -> _SS:
+    """``[first(s); second(s)] source(s)``: one scalar signal through two SISO filters."""
+    a = _series(source, first)
+    b = _series(source, second)
+    n0 = source[0].shape[0]
+    # share the source states: stack the two chains' own states after them
+    A = scipy.linalg.block_diag(a[0], b[0][n0:, n0:])
+    A[a[0].shape[0] :, :n0] = b[0][n0:, :n0]
+    B = np.vstack([a[1], b[1][n0:]])
+    C = np.zeros((2, A.shape[0]))
+    C[0, : a[0].shape[0]] = a[2][0]
+    C[1, :n0] = b[2][0, :n0]
+    C[1, a[0].shape[0] :] = b[2][0, n0:]
+    D = np.vstack([a[3], b[3]])
+    return A, B, C, D
+
+
+def _series(first: _SS, second: _SS) -> _SS:
+    """``second(s) first(s)`` (first feeds second)."""
+    A1, B1, C1, D1 = first
+    A2, B2, C2, D2 = second
+    A = np.block([[A1, np.zeros((A1.shape[0], A2.shape[0]))], [B2 @ C1, A2]])
+    B = np.vstack([B1, B2 @ D1])
+    C = np.hstack([D2 @ C1, C2])
+    return A, B, C, D2 @ D1
+
+
+def _biquad_a(w: float, zeta: float) -> np.ndarray:
+    """State matrix with characteristic polynomial ``s^2 + 2 zeta w s + w^2`` (well scaled)."""
+    return np.array([[0.0, w], [-w, -2.0 * zeta * w]])
+
+
+def _allpass_ss(poles: np.ndarray) -> _SS:
+    sys: _SS = (np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.eye(1))
+    for p in poles:
+        section = (
+            np.array([[-p]]),
+            np.array([[np.sqrt(2.0 * p)]]),
+            np.array([[np.sqrt(2.0 * p)]]),
+            -np.eye(1),
+        )
+        sys = _series(sys, section)
+    return sys
+
+
+def _allpass_phase(f_hz: np.ndarray, poles: np.ndarray) -> np.ndarray:
+    w = 2.0 * np.pi * np.asarray(f_hz, dtype=float)[:, None]
+    return -2.0 * np.sum(np.arctan(w / poles[None, :]), axis=1)
+
+
+def _bank_basis(f: np.ndarray, centers: np.ndarray, damping: np.ndarray) -> np.ndarray:
+    s = 2j * np.pi * f[:, None]
+    w = 2.0 * np.pi * centers[None, :]
+    z = damping[None, :]
+    return np.abs(2.0 * z * w * s / (s**2 + 2.0 * z * w * s + w**2)) ** 2
+
+
+def _highpass2(f: np.ndarray, f_h: float) -> np.ndarray:
+    r = (np.asarray(f, dtype=float) / f_h) ** 2
+    return (r / (1.0 + r)) ** 2
+
+
+def _psd_of(table: HarmonicTable, speeds: SpeedRange):
+    return lambda f: table_psd(table, f, speeds)
+
+
+def _band(table: HarmonicTable, speeds: SpeedRange) -> tuple[float, float]:
+    return (table.h_array.min() * speeds.lo_rpm / 60.0, table.h_array.max() * speeds.hi_rpm / 60.0)
+
+
+def _normalised(p: np.ndarray) -> np.ndarray:
+    return p / max(float(p.max()), 1e-300)
+
+
+def _ss_response(A, B, C, D, f: np.ndarray) -> np.ndarray:
+    lam, V = np.linalg.eig(A)
+    Bm = np.linalg.solve(V, B)
+    Cm = C @ V
+    s = 2j * np.pi * f[:, None]
+    return np.einsum("ok,fk,kj->foj", Cm, 1.0 / (s - lam[None, :]), Bm) + D[None]
+
+
+def _lyapunov_output(sys: control.StateSpace, select: np.ndarray) -> np.ndarray:
+    A, B, C = (np.asarray(m) for m in (sys.A, sys.B, sys.C))
+    X = scipy.linalg.solve_continuous_lyapunov(A, -0.5 * B @ B.T)
+    Cs = select @ C
+    return Cs @ X @ Cs.T
