@@ -163,8 +163,8 @@ def mirror_mesh(diameter: float, res: int, roc: float, conic: float) -> MirrorMe
     return MirrorMesh(
         xy=xy_arr,
         z=conic_sag(radius, roc, conic),
-        quads=np.array(quads, dtype=int),
-        trias=np.array(trias, dtype=int),
+        quads=np.array(quads, dtype=int).reshape(-1, 4),
+        trias=np.array(trias, dtype=int).reshape(-1, 3),
         rim=rim,
     )
 
@@ -183,7 +183,7 @@ def _quadrant_elements(res: int) -> tuple[np.ndarray, np.ndarray]:
             quads.append([point(n + 1, m), point(n + 1, m + 1), point(n, m + 1), point(n, m)])
         top = res - n - 1
         trias.append([point(n + 1, top), point(n, top + 1), point(n, top)])
-    return np.array(quads, dtype=int), np.array(trias, dtype=int)
+    return np.array(quads, dtype=int).reshape(-1, 4), np.array(trias, dtype=int).reshape(-1, 3)
 
 
 def _tri_area(p: np.ndarray, tri: np.ndarray) -> np.ndarray:

@@ -1,0 +1,252 @@
+"""Content-addressed cache of the spacecraft FE solution (modes, critical-node rows, mass).
+
+The key is the sha256 of the repr of the design, constants and `StructureOptions` field values
+(`dataclasses.asdict`), the mass options and `CODE_VERSION`; bump `CODE_VERSION` whenever the
+generators or the FE code change their results. A solution is one ``.npz`` file (numpy arrays
+only: written with `numpy.savez`, read with ``allow_pickle=False``), written to a temporary file in
+the cache directory and moved into place with `os.replace` (atomic). On reading, the stored key and
+every array's shape are checked; a file that cannot be read or fails the checks is rebuilt.
+
+Directory: the ``directory`` argument, else the environment variable ``TPF_SCI_CACHE``, else
+``.tpf_cache/`` in the current working directory.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import os
+import tempfile
+import zipfile
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from types import MappingProxyType
+
+import numpy as np
+
+from models.structure import Modes, mass_properties, solve_modes
+from tpf_sci.design import ConstantsVector, DesignVector
+from tpf_sci.spacecraft import StructureOptions, build_spacecraft
+
+__all__ = [
+    "CODE_VERSION",
+    "ENV_VAR",
+    "CacheError",
+    "FESolution",
+    "cache_dir",
+    "cache_key",
+    "fe_solution",
+    "load_solution",
+    "save_solution",
+    "solve_spacecraft",
+]
+
+#: Version of the code that produces a solution; part of every key.
+CODE_VERSION = "tpf_sci.fe/1"
+#: Environment variable overriding the default cache directory.
+ENV_VAR = "TPF_SCI_CACHE"
+_DEFAULT_DIR = ".tpf_cache"
+
+
+class CacheError(ValueError):
+    """A cache file that is unreadable or does not match its key (the message says which)."""
+
+
+@dataclass(frozen=True)
+class FESolution:
+    """The FE results the integrated model needs.
+
+    Attributes
+    ----------
+    key : str
+        The cache key (hex sha256) of the inputs.
+    modes : Modes
+        Normal modes up to ``constants.f_max_hz`` (full DOF shapes, mass-normalised).
+    critical_nodes : Mapping[str, int]
+        Node id per critical-node name (`Spacecraft.critical_nodes`).
+    critical_rows : ndarray, shape (n_critical, 6, n_modes)
+        Mode-shape rows (x, y, z, rx, ry, rz) of the critical nodes, in `critical_nodes` order.
+    mass : float
+        Total mass, kg.
+    center : ndarray, shape (3,)
+        Centre of mass, m.
+    inertia : ndarray, shape (3, 3)
+        Inertia tensor about the centre of mass, kg m^2.
+    """
+
+    key: str
+    modes: Modes
+    critical_nodes: Mapping[str, int]
+    critical_rows: np.ndarray
+    mass: float
+    center: np.ndarray
+    inertia: np.ndarray
+
+    def rows(self, name: str) -> np.ndarray:
+        """Mode-shape rows of a critical node, shape (6, n_modes)."""
+        names = list(self.critical_nodes)
+        if name not in names:
+            raise KeyError(f"unknown critical node {name!r}; known: {names}")
+        return self.critical_rows[names.index(name)]
+
+
+def cache_key(
+    design: DesignVector,
+    constants: ConstantsVector,
+    options: StructureOptions | None = None,
+    beam_mass: str = "consistent",
+    shell_mass: str = "consistent",
+) -> str:
+    """Hex sha256 of the inputs' field values, the mass options and `CODE_VERSION`."""
+    options = options or StructureOptions()
+    text = repr(
+        (
+            CODE_VERSION,
+            dataclasses.asdict(design),
+            dataclasses.asdict(constants),
+            dataclasses.asdict(options),
+            beam_mass,
+            shell_mass,
+        )
+    )
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def cache_dir(directory: str | Path | None = None) -> Path:
+    """The cache directory: argument, else ``$TPF_SCI_CACHE``, else ``./.tpf_cache``."""
+    if directory is not None:
+        return Path(directory)
+    return Path(os.environ.get(ENV_VAR) or Path.cwd() / _DEFAULT_DIR)
+
+
+def solve_spacecraft(
+    design: DesignVector,
+    constants: ConstantsVector,
+    options: StructureOptions | None = None,
+    beam_mass: str = "consistent",
+    shell_mass: str = "consistent",
+) -> FESolution:
+    """Build the spacecraft and solve its modes up to ``constants.f_max_hz`` (no cache)."""
+    options = options or StructureOptions()
+    sc = build_spacecraft(design, constants, options)
+    modes = solve_modes(sc.model, constants.f_max_hz, beam_mass=beam_mass, shell_mass=shell_mass)
+    props = mass_properties(sc.model, beam_mass=beam_mass, shell_mass=shell_mass)
+    rows = np.array([modes.at(nid) for nid in sc.critical_nodes.values()])
+    return FESolution(
+        key=cache_key(design, constants, options, beam_mass, shell_mass),
+        modes=modes,
+        critical_nodes=sc.critical_nodes,
+        critical_rows=rows,
+        mass=props.mass,
+        center=np.asarray(props.center),
+        inertia=np.asarray(props.inertia),
+    )
+
+
+def fe_solution(
+    design: DesignVector,
+    constants: ConstantsVector,
+    options: StructureOptions | None = None,
+    directory: str | Path | None = None,
+    beam_mass: str = "consistent",
+    shell_mass: str = "consistent",
+) -> FESolution:
+    """The FE solution from the cache, solving and storing it when absent or unreadable."""
+    key = cache_key(design, constants, options, beam_mass, shell_mass)
+    path = cache_dir(directory) / f"fe_{key}.npz"
+    if path.exists():
+        try:
+            return load_solution(path, key)
+        except CacheError:
+            pass  # unreadable or stale: rebuild and overwrite below
+    solution = solve_spacecraft(design, constants, options, beam_mass, shell_mass)
+    save_solution(path, solution)
+    return solution
+
+
+def save_solution(path: str | Path, solution: FESolution) -> None:
+    """Write a solution atomically (temporary file in the same directory, then `os.replace`)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    m = solution.modes
+    arrays = {
+        "key": np.array(solution.key),
+        "frequencies_hz": m.frequencies_hz,
+        "omega": m.omega,
+        "shapes": m.shapes,
+        "node_ids": np.array(m.node_ids, dtype=np.int64),
+        "n_rigid": np.array(m.n_rigid, dtype=np.int64),
+        "critical_names": np.array(list(solution.critical_nodes), dtype=str),
+        "critical_ids": np.array(list(solution.critical_nodes.values()), dtype=np.int64),
+        "critical_rows": solution.critical_rows,
+        "mass": np.array(solution.mass),
+        "center": solution.center,
+        "inertia": solution.inertia,
+    }
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            np.savez(fh, **arrays)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def load_solution(path: str | Path, key: str) -> FESolution:
+    """Read and verify a solution; `CacheError` if unreadable, of another key or inconsistent."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {name: data[name] for name in data.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise CacheError(f"{path}: unreadable cache file ({exc})") from exc
+    _verify(path, arrays, key)
+    names = [str(s) for s in arrays["critical_names"]]
+    modes = Modes(
+        arrays["frequencies_hz"],
+        arrays["omega"],
+        arrays["shapes"],
+        tuple(int(n) for n in arrays["node_ids"]),
+        int(arrays["n_rigid"]),
+    )
+    return FESolution(
+        key=key,
+        modes=modes,
+        critical_nodes=MappingProxyType(
+            dict(zip(names, (int(n) for n in arrays["critical_ids"]), strict=True))
+        ),
+        critical_rows=arrays["critical_rows"],
+        mass=float(arrays["mass"]),
+        center=arrays["center"],
+        inertia=arrays["inertia"],
+    )
+
+
+def _verify(path: str | Path, a: dict[str, np.ndarray], key: str) -> None:
+    missing = {
+        "key", "frequencies_hz", "omega", "shapes", "node_ids", "n_rigid", "critical_names",
+        "critical_ids", "critical_rows", "mass", "center", "inertia",
+    } - set(a)  # fmt: skip
+    if missing:
+        raise CacheError(f"{path}: missing arrays {sorted(missing)}")
+    if a["key"].shape != () or str(a["key"]) != key:
+        raise CacheError(f"{path}: stored key does not match {key}")
+    n_modes, n_nodes, n_crit = a["frequencies_hz"].size, a["node_ids"].size, a["critical_ids"].size
+    expected = {
+        "frequencies_hz": (n_modes,),
+        "omega": (n_modes,),
+        "shapes": (6 * n_nodes, n_modes),
+        "n_rigid": (),
+        "critical_names": (n_crit,),
+        "critical_rows": (n_crit, 6, n_modes),
+        "mass": (),
+        "center": (3,),
+        "inertia": (3, 3),
+    }
+    for name, shape in expected.items():
+        if a[name].shape != shape:
+            raise CacheError(f"{path}: {name} has shape {a[name].shape}, expected {shape}")
+    for name in ("frequencies_hz", "omega", "shapes", "critical_rows", "mass", "center", "inertia"):
+        if not np.all(np.isfinite(a[name])):
+            raise CacheError(f"{path}: {name} holds non-finite values")
