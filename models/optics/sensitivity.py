@@ -74,8 +74,8 @@ class Beam:
     pupil_radius: float = 1.0
     stop: int = 0
     chief_ray: str = "stop"
-    n_rings: int = 8
-    n_azimuth: int = 24
+    n_rings: int = 16
+    n_azimuth: int = 48
 
     def __post_init__(self) -> None:
         d = np.asarray(self.direction, dtype=float)
@@ -153,8 +153,9 @@ def beam_metrics(
         out["WTx"], out["WTy"] = -dl[1], dl[0]
     else:
         a = np.column_stack([np.ones(len(loc)), loc[:, 0], loc[:, 1]])
-        # normal equations with a plain transpose keep the fit analytic for complex step
-        coef = np.linalg.solve(a.T @ a, a.T @ result.opl[-1])
+        # normal equations with a plain transpose keep the fit analytic for complex step;
+        # removing the chief-ray path first avoids rounding of the 30 m piston into the tilt
+        coef = np.linalg.solve(a.T @ a, a.T @ (result.opl[-1] - result.opl[-1, 0]))
         out["WTx"], out["WTy"] = -coef[2], coef[1]
     return out
 
