@@ -14,7 +14,11 @@ of the exit beam about them).
 Physical invariants (tested): a rigid translation of all nodes gives zero; a rigid rotation theta
 about y gives OPD1k = (x_1 - x_k) theta, the geometric delay (the aperture at x moves by
 dz = -theta x, lengthening its external path by theta x), and zero DWT and DBS with the default
-(roof) layout.
+(roof) layout and a uniform truss. Known first-order exceptions, all tested: the thesis's single
+flat return fold (``return_fold="flat"``) gives DWTy1k = -2 M theta and DBSx1k = -2 (PS + M SI)
+theta for k = 2, 3; the inertially fixed chief ray (``chief_ray="fixed"``) gives DBSy1k =
+-(x_1 - x_k) theta / M for a rotation about z; a tapered truss gives DBS1k = -M dz_k theta
+(`tpf_sci.optical_layout`); ``extra_fold_node="own"`` breaks rigid-body invariance altogether.
 """
 
 from __future__ import annotations

@@ -20,6 +20,11 @@ Per aperture k at x_k (apertures 1..4 from -x to +x), with s = +1 for x_k < 0 (l
 
 All nominal pathlengths are equal: after the fold, 20 m along the baseline (outer: |x_1|; inner:
 2 |x_k| + |x_k| with the 1/3 spacing), then the roof lift h and the image leg (image_distance - h).
+This holds when all primaries sit at one height. On a tapered truss the inner primaries sit dz
+higher (their truss is taller), so their external and image legs are each dz shorter: the nominal
+paths differ by 2 dz (no delay line is modelled; a static OPD does not enter the linear
+sensitivities), and because the secondary-to-image distances differ by dz, a rigid rotation of
+the spacecraft shears the inner beams by M dz theta relative to the outer ones.
 
 Why the roof by default: a flat at normal incidence gives the inner trains one reflection more
 than the outer ones, so their image is mirrored in the x-z plane. A rigid rotation of the whole
