@@ -76,8 +76,9 @@ class LayoutOptions:
     roof_height : float
         Lift of the returning beam by the roof, m (0.3; must exceed the beam diameter, about
         primary_diameter / M = 0.2 m, and stay below ``image_distance``).
-    fold_diameter : float
-        Clear diameter of every flat, m (0.4).
+    fold_diameter : float or None
+        Clear diameter of every flat, m; None (default) for twice the collimated beam diameter,
+        2 primary_diameter / M (0.41 m nominal), so that design trades keep the beam on the flats.
     reference_height : float
         Height of the input reference plane (where OPL is zero) above the highest secondary, m (1).
     chief_ray : {"stop", "fixed"}
@@ -87,7 +88,7 @@ class LayoutOptions:
     return_fold: str = "roof"
     extra_fold_node: str = "physical"
     roof_height: float = 0.3
-    fold_diameter: float = 0.4
+    fold_diameter: float | None = None
     reference_height: float = 1.0
     chief_ray: str = "stop"
 
@@ -101,6 +102,8 @@ class LayoutOptions:
         if self.chief_ray not in ("stop", "fixed"):
             raise DesignError(f"chief_ray must be 'stop' or 'fixed', got {self.chief_ray!r}")
         for name in ("roof_height", "fold_diameter", "reference_height"):
+            if name == "fold_diameter" and self.fold_diameter is None:
+                continue
             if not getattr(self, name) > 0:
                 raise DesignError(f"{name} must be > 0, got {getattr(self, name)}")
 
@@ -173,7 +176,10 @@ def _train(
 ) -> OpticalTrain:
     vertex = points[f"primary{k}"]
     s = 1.0 if xs[k - 1] < 0 else -1.0
-    r_fold = opt.fold_diameter / 2.0
+    if opt.fold_diameter is None:
+        r_fold = design.primary_diameter * abs(design.secondary_roc) / design.primary_roc
+    else:
+        r_fold = opt.fold_diameter / 2.0
     flip = np.diag([1.0, -1.0, -1.0])
     surfaces: list[Surface] = [
         ConicMirror(

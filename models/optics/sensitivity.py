@@ -66,7 +66,8 @@ class Beam:
         Chief ray through the perturbed stop vertex (default) or fixed in inertial space.
     n_rings, n_azimuth : int
         Bundle sampling: equal-area rings at radii pupil_radius sqrt((i + 1/2) / n_rings), each
-        with ``n_azimuth`` rays, plus the chief ray (equal weights).
+        with ``n_azimuth`` rays, plus the chief ray (equal weights). The defaults (16, 48) put the
+        TPF primary-tilt Zernike tilt 2e-5 from its converged value.
     """
 
     direction: np.ndarray = (0.0, 0.0, -1.0)  # type: ignore[assignment]

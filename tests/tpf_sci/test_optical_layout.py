@@ -6,7 +6,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from models.optics import Rays, optical_sensitivities, trace
+from models.optics import ApertureMissError, Rays, optical_sensitivities, trace
 from models.optics.sensitivity import beam_metrics, input_rays
 from tpf_sci.design import ConstantsVector, DesignError, DesignVector
 from tpf_sci.layout import aperture_x, critical_points
@@ -166,3 +166,13 @@ def test_ray_trace_plot_draws_all_apertures():
 def test_rays_class_rejects_mismatched_shapes():
     with pytest.raises(ValueError, match="rays"):
         Rays(np.zeros((2, 3)), np.zeros((3, 3)))
+
+
+def test_flats_follow_the_beam_size_in_design_trades():
+    design = DESIGN.replace(primary_diameter=5.0, secondary_diameter=0.5)
+    t = optical_trains(design, CONSTANTS)[1]
+    sens = optical_sensitivities(t.surfaces, t.pivots, t.beam, tilt="chief")
+    assert sens["WTx"][0, 3] == pytest.approx(2 * M, rel=1e-6)
+    small = optical_trains(design, CONSTANTS, LayoutOptions(fold_diameter=0.4))[1]
+    with pytest.raises(ApertureMissError, match="fold2"):
+        optical_sensitivities(small.surfaces, small.pivots, small.beam)
