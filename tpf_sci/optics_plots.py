@@ -54,11 +54,14 @@ def plot_ray_trace(
         axes[1].set_xlim(x0 - 3.0, x0 + 3.0)
         axes[1].set_ylim(z0 - 0.5, t.surfaces[1].position[2] + 0.5)
         axes[1].set_title(f"Aperture {zoom_aperture}: primary, secondary and fold")
-    for i, ax in enumerate(axes):
+    for ax in axes:
         ax.set_xlabel("x (m)")
         ax.set_ylabel("z (m)")
-        ax.set_aspect("equal", adjustable="datalim" if i == 0 else "box")
+    # the full view is 45 m long and 5 m high: a true-scale aspect would flatten it
+    if zoom_aperture is not None:
+        axes[1].set_aspect("equal", adjustable="box")
     axes[0].legend(loc="upper right", fontsize="small")
+    fig.tight_layout()
     return fig
 
 
