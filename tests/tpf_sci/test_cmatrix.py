@@ -195,3 +195,11 @@ def test_layout_options_override(default):
     # the roof height only moves lever arms of rotations: translation columns unchanged
     trans = np.array([i % 6 < 3 for i in range(54)])
     assert np.allclose(c.matrix[:, trans], default.matrix[:, trans], atol=1e-9)
+
+
+def test_cmatrix_independent_of_differentiation_step():
+    ref = compute_cmatrix(DESIGN, CONSTANTS, tilt="chief").matrix
+    scale = np.max(np.abs(ref), axis=1, keepdims=True)
+    for step in (1e-6, 1e-5):
+        c = compute_cmatrix(DESIGN, CONSTANTS, tilt="chief", method="central", step=step).matrix
+        assert np.all(np.abs(c - ref) <= 1e-6 * scale)
