@@ -1,0 +1,205 @@
+"""Frequency grids for RMS integration, chosen from the model's modes and the input spectra.
+
+The trapezoid error of a lightly damped mode is about ``2 exp(-2 pi zeta f_n / h)`` for local
+spacing ``h`` (DESIGN.md), so the grid is logarithmic with relative spacing
+``df / f = 2 zeta_min / points_per_bandwidth`` (default 4 points per half-power bandwidth
+``2 zeta f_n``, i.e. ``df / f = zeta_min / 2``), over the band where the inputs have power and the
+dynamics live. Every breakpoint of an input spectrum (a discontinuity or kink) is put on the grid
+as a pair of points ``f_b (1 -/+ BREAKPOINT_GAP)`` so a jump is resolved over a negligible
+interval. `FrequencyGrid.half` gives the every-other-point subgrid (keeping the ends and the
+breakpoint pairs) used for the error estimate of each RMS.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from blocks.block import Block
+from blocks.diagram import Diagram
+from blocks.frequency import PerformanceError, check_grid, is_modal
+from blocks.spectra import Spectrum
+
+__all__ = ["FrequencyGrid", "frequency_grid", "model_poles"]
+
+BREAKPOINT_GAP = 1e-9
+"""Relative half-width of the point pair that brackets each spectrum breakpoint."""
+
+DEFAULT_ZETA = 0.02
+"""Damping ratio assumed for spacing when the model exposes no poles (a 1 % log spacing)."""
+
+ZETA_FLOOR = 1e-6
+"""Smallest damping ratio used for spacing (undamped poles would ask for an infinite grid)."""
+
+
+@dataclass(frozen=True)
+class FrequencyGrid:
+    """An analysis grid.
+
+    Attributes
+    ----------
+    f_hz : (nf,) increasing frequencies, Hz
+    keep : (nf,) bool, points the half grid must keep (ends, breakpoint pairs)
+    zeta_min : damping ratio that set the spacing
+    relative_spacing : ``df / f`` of the regular points
+    """
+
+    f_hz: np.ndarray
+    keep: np.ndarray
+    zeta_min: float = DEFAULT_ZETA
+    relative_spacing: float = DEFAULT_ZETA / 2
+
+    @classmethod
+    def from_array(cls, f_hz: np.ndarray, breakpoints: Iterable[float] = ()) -> FrequencyGrid:
+        """Wrap a user grid; the half grid keeps its ends and points at/next to breakpoints."""
+        f = check_grid(f_hz)
+        keep = np.zeros(f.size, bool)
+        keep[[0, -1]] = True
+        for b in breakpoints:
+            near = np.abs(f / b - 1) <= 2 * BREAKPOINT_GAP
+            keep |= near
+        return cls(f, keep, float("nan"), float("nan"))
+
+    def half(self) -> np.ndarray:
+        """Indices of the every-other-point subgrid (plus kept points), increasing."""
+        idx = np.zeros(self.f_hz.size, bool)
+        idx[::2] = True
+        return np.flatnonzero(idx | self.keep)
+
+    def __len__(self) -> int:
+        return self.f_hz.size
+
+
+def model_poles(diagram: Diagram) -> tuple[np.ndarray, np.ndarray]:
+    """Natural frequencies (Hz, > 0) and damping ratios of the blocks' own poles.
+
+    Modal blocks give ``natural_frequencies_hz`` / ``damping_ratios``; other blocks with a
+    realization give the eigenvalues of their A matrix. Closed-loop poles are not computed
+    (the error estimate of each RMS checks the result).
+    """
+    fn, zeta = [], []
+    for block in diagram.blocks:
+        f_b, z_b = _block_poles(block)
+        keep = f_b > 0
+        fn.append(f_b[keep])
+        zeta.append(z_b[keep])
+    return np.concatenate(fn) if fn else np.zeros(0), np.concatenate(zeta) if zeta else np.zeros(0)
+
+
+def _block_poles(block: Block) -> tuple[np.ndarray, np.ndarray]:
+    if hasattr(block, "natural_frequencies_hz") and hasattr(block, "damping_ratios"):
+        return (
+            np.asarray(block.natural_frequencies_hz, float),
+            np.asarray(block.damping_ratios, float),
+        )
+    if is_modal(block) or not block.has_statespace:
+        return np.zeros(0), np.zeros(0)
+    A = block.statespace().A
+    if A.size == 0:
+        return np.zeros(0), np.zeros(0)
+    p = np.linalg.eigvals(A)
+    mag = np.abs(p)
+    ok = mag > 0
+    return mag[ok] / (2 * np.pi), -p.real[ok] / mag[ok]
+
+
+def _spectra(diagram: Diagram | None, extra: Mapping[str, Spectrum] | None) -> list[Spectrum]:
+    found = [s.spectrum for s in diagram.sources] if diagram is not None else []
+    return found + list((extra or {}).values())
+
+
+def frequency_grid(
+    diagram: Diagram | None = None,
+    *,
+    input_spectra: Mapping[str, Spectrum] | None = None,
+    f_min: float | None = None,
+    f_max: float | None = None,
+    zeta_min: float | None = None,
+    points_per_bandwidth: float = 4.0,
+    decades_below: float = 2.0,
+    decades_above: float = 1.0,
+    breakpoints: Iterable[float] = (),
+    max_points: int = 2_000_000,
+) -> FrequencyGrid:
+    """A log grid fine enough for the model's lightest damping, over the band with power.
+
+    Parameters
+    ----------
+    diagram : Diagram, optional
+        Source spectra (bands, breakpoints) and block poles are read from it.
+    input_spectra : mapping of str to Spectrum, optional
+        Spectra assigned to exported inputs for the analysis (bands and breakpoints used).
+    f_min, f_max : float, optional
+        Grid limits, Hz. Defaults: the band where the inputs have power, clipped to
+        ``[f_lowest_pole / 10**decades_below, f_highest_pole * 10**decades_above]``.
+    zeta_min : float, optional
+        Damping ratio setting the spacing; default the smallest damping ratio of the blocks'
+        poles (`model_poles`), or `DEFAULT_ZETA` if none.
+    points_per_bandwidth : float
+        Points per half-power bandwidth ``2 zeta_min f``; the relative spacing is
+        ``2 zeta_min / points_per_bandwidth`` (default 4, i.e. ``df/f = zeta_min/2``).
+    decades_below, decades_above : float
+        Default extent beyond the lowest and highest pole, decades (defaults 2 and 1).
+    breakpoints : iterable of float
+        Extra frequencies (Hz) to put on the grid, in addition to the spectra's breakpoints.
+    max_points : int
+        Refuse grids larger than this.
+
+    Raises
+    ------
+    PerformanceError
+        Bad limits, no way to choose a band, or a grid above ``max_points``.
+    """
+    spectra = _spectra(diagram, input_spectra)
+    fn, zeta = model_poles(diagram) if diagram is not None else (np.zeros(0), np.zeros(0))
+    lo, hi = _limits(spectra, fn, f_min, f_max, decades_below, decades_above)
+    if zeta_min is None:
+        zeta_min = max(float(np.min(zeta)), ZETA_FLOOR) if zeta.size else DEFAULT_ZETA
+    if not (zeta_min > 0 and points_per_bandwidth > 0):
+        raise PerformanceError(
+            f"zeta_min ({zeta_min}) and points_per_bandwidth ({points_per_bandwidth}) must be > 0"
+        )
+    r = 2 * zeta_min / points_per_bandwidth
+    n = int(np.ceil(np.log(hi / lo) / np.log1p(r))) + 1
+    if n > max_points:
+        raise PerformanceError(
+            f"grid from {lo:.3g} to {hi:.3g} Hz at df/f = {r:.3g} needs {n} points "
+            f"(> max_points={max_points}); raise zeta_min or narrow f_min/f_max"
+        )
+    regular = np.geomspace(lo, hi, n)
+    bps = sorted({float(b) for s in spectra for b in s.breakpoints} | set(map(float, breakpoints)))
+    bps = [b for b in bps if lo < b < hi]
+    pairs = np.array([b * (1 + s * BREAKPOINT_GAP) for b in bps for s in (-1, 1)])
+    if pairs.size:
+        near = np.min(np.abs(regular[:, None] / np.array(bps)[None] - 1), axis=1)
+        regular = regular[near > 4 * BREAKPOINT_GAP]
+    f = np.concatenate([regular, pairs])
+    order = np.argsort(f)
+    f = f[order]
+    keep = np.concatenate([np.zeros(regular.size, bool), np.ones(pairs.size, bool)])[order]
+    keep[[0, -1]] = True
+    return FrequencyGrid(f, keep, float(zeta_min), float(r))
+
+
+def _limits(
+    spectra: list[Spectrum],
+    fn: np.ndarray,
+    f_min: float | None,
+    f_max: float | None,
+    below: float,
+    above: float,
+) -> tuple[float, float]:
+    p_lo = min((s.band[0] for s in spectra), default=0.0)
+    p_hi = max((s.band[1] for s in spectra), default=np.inf)
+    d_lo = fn.min() / 10**below if fn.size else 0.0
+    d_hi = fn.max() * 10**above if fn.size else np.inf
+    lo = f_min if f_min is not None else max(p_lo, d_lo)
+    hi = f_max if f_max is not None else min(p_hi, d_hi)
+    if not (np.isfinite(lo) and np.isfinite(hi) and 0 < lo < hi):
+        raise PerformanceError(
+            f"cannot choose the grid limits (f_min={lo}, f_max={hi} Hz): give finite "
+            "0 < f_min < f_max, or a model with poles / spectra with a finite band"
+        )
+    return float(lo), float(hi)

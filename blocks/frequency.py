@@ -1,0 +1,474 @@
+"""Fast frequency response of a `Diagram`, composed block by block along the graph.
+
+At each frequency the diagram is linear. Every block output is carried as its *response to a
+set of exogenous columns* (exported input signals, source output signals, or injections at a
+block's outputs), ``Y_b (n_freq, n_out_b, n_cols)``. Blocks are visited in topological order of
+the condensation of the graph (strongly connected components). Inside a component (a feedback
+loop) the fewest signals are *torn*: the torn signals become extra columns, the acyclic
+remainder is composed, and the small system ``(I - L) v = G`` (``n_torn x n_torn``) is solved per
+frequency. Only responses to the requested columns are formed, never dense transfer matrices over
+all signals, and the frequency axis is processed in chunks so memory stays bounded.
+
+Blocks are evaluated through their cheapest available form:
+
+* `ChannelFilter` (not overriding ``_response``): ``scalar_response(f) * U``;
+* `GainBlock` (not overriding ``_response``): ``K @ U``;
+* the *modal protocol* (see `blocks.performance`): ``C_modes (g * (B_modes @ U))``;
+* anything else: ``response(f) @ U``.
+
+Conventions: ``s = 2 pi j f`` with ``f`` in Hz; responses are complex128 arrays
+``(n_freq, n_out, n_in)``.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+
+import networkx as nx
+import numpy as np
+
+from blocks.block import Block, ChannelFilter, GainBlock
+from blocks.diagram import Connection, Diagram
+from blocks.spectra import SpectrumError, check_frequencies
+
+__all__ = [
+    "Column",
+    "PerformanceError",
+    "TransferFunctionData",
+    "frequency_response",
+    "is_modal",
+]
+
+DEFAULT_MEMORY_BYTES = 200e6
+"""Default working-memory budget of one frequency chunk (bytes)."""
+
+_MAX_EXHAUSTIVE_EDGES = 12
+
+
+class PerformanceError(ValueError):
+    """Bad input to the frequency engine or an undefined result; the message names the culprit."""
+
+
+def is_modal(block: Block) -> bool:
+    """Whether a block implements the modal protocol (``modal_terms``; see `blocks.performance`)."""
+    return callable(getattr(block, "modal_terms", None))
+
+
+@dataclass(frozen=True)
+class Column:
+    """One exogenous column of a composition.
+
+    Attributes
+    ----------
+    kind : {"input", "output"}
+        ``"input"``: a unit signal injected into input signal ``index`` of ``block`` (an exported
+        input). ``"output"``: a unit signal added to output signal ``index`` of ``block`` (a
+        source's signal, or an injection used for gradients and modal cuts).
+    block : str
+    index : int
+        Signal index in the block's concatenated inputs or outputs.
+    name : str
+        Label of the column.
+    """
+
+    kind: str
+    block: str
+    index: int
+    name: str
+
+
+@dataclass(frozen=True)
+class _Step:
+    """Blocks of one strongly connected component, in evaluation order, and the torn signals."""
+
+    order: tuple[str, ...]
+    torn: tuple[Connection, ...] = ()
+    torn_signals: tuple[tuple[str, int], ...] = ()
+
+
+@dataclass
+class _Plan:
+    diagram: Diagram
+    steps: list[_Step]
+    incoming: dict[str, list[Connection]]
+    exported: dict[str, list[tuple[int, str]]] = field(default_factory=dict)
+
+
+def compile_diagram(diagram: Diagram) -> _Plan:
+    """Validate a diagram and plan its composition (order, torn signals)."""
+    diagram.validate()
+    graph = nx.DiGraph()
+    graph.add_nodes_from(diagram.block_names)
+    incoming: dict[str, list[Connection]] = {n: [] for n in diagram.block_names}
+    for c in diagram.connections:
+        graph.add_edge(c.src_block, c.dst_block)
+        incoming[c.dst_block].append(c)
+    exported: dict[str, list[tuple[int, str]]] = {n: [] for n in diagram.block_names}
+    for e in diagram.exported_inputs:
+        offset = diagram.block(e.block).input_offset(e.port)
+        exported[e.block] += [(offset + j, name) for j, name in enumerate(e.names)]
+    cond = nx.condensation(graph)
+    steps = []
+    for node in nx.topological_sort(cond):
+        members = sorted(cond.nodes[node]["members"])
+        if len(members) == 1 and not graph.has_edge(members[0], members[0]):
+            steps.append(_Step(tuple(members)))
+        else:
+            steps.append(_tear(diagram, set(members)))
+    return _Plan(diagram, steps, incoming, exported)
+
+
+def _tear(diagram: Diagram, members: set[str]) -> _Step:
+    """Tear a strongly connected component with the fewest signals (exhaustive when small)."""
+    edges = [c for c in diagram.connections if c.src_block in members and c.dst_block in members]
+
+    def signals(cut: Iterable[Connection]) -> set[tuple[str, int]]:
+        return {
+            (c.src_block, diagram.block(c.src_block).output_offset(c.src_port) + i)
+            for c in cut
+            for i, _ in c.pairs
+        }
+
+    def weight(cut: Iterable[Connection]) -> int:
+        return len(signals(cut))
+
+    def remainder(cut: Sequence[Connection]) -> nx.DiGraph:
+        g = nx.DiGraph()
+        g.add_nodes_from(members)
+        g.add_edges_from((c.src_block, c.dst_block) for c in edges if c not in cut)
+        return g
+
+    best: tuple[Connection, ...] | None = None
+    if len(edges) <= _MAX_EXHAUSTIVE_EDGES:
+        for k in range(1, len(edges) + 1):
+            for cut in itertools.combinations(edges, k):
+                if (best is None or weight(cut) < weight(best)) and nx.is_directed_acyclic_graph(
+                    remainder(cut)
+                ):
+                    best = cut
+    else:  # greedy: break each remaining cycle at its lightest connection
+        cut_list: list[Connection] = []
+        while not nx.is_directed_acyclic_graph(g := remainder(cut_list)):
+            cycle = nx.find_cycle(g)
+            on_cycle = [c for c in edges if (c.src_block, c.dst_block) in set(cycle)]
+            cut_list.append(
+                min((c for c in on_cycle if c not in cut_list), key=lambda c: weight([c]))
+            )
+        best = tuple(cut_list)
+    assert best is not None
+    order = tuple(nx.lexicographical_topological_sort(remainder(best)))
+    return _Step(order, best, tuple(sorted(signals(best))))
+
+
+# ----- block evaluation ---------------------------------------------------------------------
+def _apply_block(block: Block, f: np.ndarray, U: np.ndarray, cache: dict) -> np.ndarray:
+    """``H_block(f) @ U`` for ``U (n_freq, n_in, n_cols)``, through the cheapest form."""
+    if isinstance(block, ChannelFilter) and type(block)._response is ChannelFilter._response:
+        h = _cached(cache, (block.name, "scalar"), lambda: block.scalar_response(f))
+        return h[:, None, None] * U
+    if isinstance(block, GainBlock) and type(block)._response is GainBlock._response:
+        return real_left(block.matrix, U)
+    if is_modal(block):
+        g, C, B = _cached(cache, (block.name, "modal"), lambda: modal_terms(block, f))
+        BU = real_left(B, U)
+        BU *= g[:, :, None]
+        return real_left(C, BU)
+    H = _cached(cache, (block.name, "dense"), lambda: block.response(f))
+    return H @ U
+
+
+def real_left(C: np.ndarray, Z: np.ndarray) -> np.ndarray:
+    """``C @ Z`` for real ``C (n, m)`` and complex ``Z (nf, m, k)`` as one real GEMM."""
+    nf, m, k = Z.shape
+    zr = np.ascontiguousarray(np.moveaxis(Z, 1, 0)).view(float).reshape(m, nf * k * 2)
+    out = (C @ zr).reshape(C.shape[0], nf, k * 2)
+    return np.moveaxis(out.view(complex), 0, 1)
+
+
+def real_right(Z: np.ndarray, C: np.ndarray) -> np.ndarray:
+    """``Z @ C`` for complex ``Z (nf, n, m)`` and real ``C (m, k)`` as two real GEMMs."""
+    nf, n, m = Z.shape
+    flat = Z.reshape(nf * n, m)
+    out = (flat.real @ C) + 1j * (flat.imag @ C)
+    return out.reshape(nf, n, C.shape[1])
+
+
+def modal_terms(block: Block, f: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The block's modal terms ``(g, C_modes, B_modes)``, checked for shape."""
+    g, C, B = (np.asarray(t) for t in block.modal_terms(f))
+    g = g.astype(complex)
+    n = g.shape[1] if g.ndim == 2 else -1
+    if g.shape != (f.size, n) or C.shape != (block.n_outputs, n) or B.shape != (n, block.n_inputs):
+        raise PerformanceError(
+            f"block {block.name!r}: modal_terms shapes g {g.shape}, C {C.shape}, B {B.shape} "
+            f"do not fit {f.size} frequencies and ports {block.n_outputs}x{block.n_inputs}"
+        )
+    if np.iscomplexobj(C) or np.iscomplexobj(B):
+        raise PerformanceError(f"block {block.name!r}: modal_terms C and B must be real")
+    return g, np.asarray(C, float), np.asarray(B, float)
+
+
+def _cached(cache: dict, key: tuple, make):
+    if key not in cache:
+        cache[key] = make()
+    return cache[key]
+
+
+# ----- composition ------------------------------------------------------------------------------
+def compose(
+    plan: _Plan,
+    f: np.ndarray,
+    columns: Sequence[Column],
+    outputs: Sequence[tuple[str, int]],
+    record_inputs: Iterable[str] = (),
+    cut: Iterable[str] = (),
+    cache: dict | None = None,
+) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Response of selected block output signals to exogenous columns, on one frequency chunk.
+
+    Parameters
+    ----------
+    plan : compiled diagram (`compile_diagram`)
+    f : (nf,) frequencies, Hz, already checked
+    columns : the exogenous columns
+    outputs : ``(block, output index)`` of the signals wanted
+    record_inputs : blocks whose input response ``U_b (nf, n_in_b, n_cols)`` is also returned
+    cut : blocks whose outputs are *replaced* by their ``"output"`` columns (the block's own
+        response is not applied; its inputs are still recorded)
+    cache : per-chunk cache of block responses, shared between calls on the same ``f``
+
+    Returns
+    -------
+    Y : (nf, len(outputs), n_cols) complex
+    U : dict block -> recorded input response
+    """
+    cache = {} if cache is None else cache
+    cut, record = set(cut), set(record_inputs)
+    nf, ncol = f.size, len(columns)
+    d = plan.diagram
+    u_cols: dict[str, list[tuple[int, int]]] = {}
+    y_cols: dict[str, list[tuple[int, int]]] = {}
+    for k, col in enumerate(columns):
+        target = u_cols if col.kind == "input" else y_cols
+        target.setdefault(col.block, []).append((col.index, k))
+    needed = _needed_blocks(plan, {b for b, _ in outputs} | record)
+    Y: dict[str, np.ndarray] = {}
+    U_rec: dict[str, np.ndarray] = {}
+    for step in plan.steps:
+        if not needed.intersection(step.order):
+            continue
+        n_t = len(step.torn_signals)
+        width = ncol + n_t
+        torn_index = {sig: ncol + m for m, sig in enumerate(step.torn_signals)}
+        local: dict[str, np.ndarray] = {}
+        for name in step.order:
+            block = d.block(name)
+            U = np.zeros((nf, block.n_inputs, width), dtype=complex)
+            for c in plan.incoming[name]:
+                off_in = block.input_offset(c.dst_port)
+                off_out = d.block(c.src_block).output_offset(c.src_port)
+                if c in step.torn:
+                    for i, j in c.pairs:
+                        U[:, off_in + j, torn_index[(c.src_block, off_out + i)]] = 1.0
+                    continue
+                src = local.get(c.src_block)
+                if src is None:
+                    src = Y.get(c.src_block)
+                if src is None:
+                    continue
+                for i, j in c.pairs:
+                    U[:, off_in + j, : src.shape[2]] = src[:, off_out + i]
+            for j, k in u_cols.get(name, ()):
+                U[:, j, k] += 1.0
+            if name in record:
+                U_rec[name] = U
+            if block.is_source or name in cut or block.n_inputs == 0:
+                out = np.zeros((nf, block.n_outputs, width), dtype=complex)
+            else:
+                out = _apply_block(block, f, U, cache)
+            for i, k in y_cols.get(name, ()):
+                out[:, i, k] += 1.0
+            local[name] = out
+        if n_t:
+            _close_loop(step, local, ncol, U_rec)
+        Y.update(local)
+    result = np.zeros((nf, len(outputs), ncol), dtype=complex)
+    for r, (b, i) in enumerate(outputs):
+        if b in Y:
+            result[:, r] = Y[b][:, i, :ncol]
+    return result, {k: v[:, :, :ncol] for k, v in U_rec.items()}
+
+
+def _close_loop(step: _Step, local: dict[str, np.ndarray], ncol: int, U_rec: dict) -> None:
+    """Solve ``(I - L) v = G`` for the torn signals and substitute into the component."""
+    rows = np.stack([local[b][:, i] for b, i in step.torn_signals], axis=1)
+    G, L = rows[:, :, :ncol], rows[:, :, ncol:]
+    eye = np.eye(L.shape[1])
+    V = np.linalg.solve(eye - L, G)
+    for name in step.order:
+        arr = local[name]
+        local[name] = arr[:, :, :ncol] + arr[:, :, ncol:] @ V
+        if name in U_rec:
+            u = U_rec[name]
+            U_rec[name] = u[:, :, :ncol] + u[:, :, ncol:] @ V
+
+
+def _needed_blocks(plan: _Plan, targets: set[str]) -> set[str]:
+    graph = plan.diagram.graph
+    needed = set(targets)
+    for t in targets:
+        needed |= nx.ancestors(graph, t)
+    return needed
+
+
+def chunk_size(plan: _Plan, n_cols: int, budget: float = DEFAULT_MEMORY_BYTES) -> int:
+    """Frequencies per chunk so that carried responses fit in ``budget`` bytes."""
+    blocks = plan.diagram.blocks
+    per_freq = 16 * sum(
+        (b.n_inputs + 2 * b.n_outputs) * (n_cols + 8) + b.n_inputs * b.n_outputs for b in blocks
+    )
+    per_freq += 16 * sum(
+        getattr(b, "natural_frequencies_hz", np.zeros(0)).size * (n_cols + 2)
+        for b in blocks
+        if is_modal(b)
+    )
+    return int(np.clip(budget // max(per_freq, 1), 16, 4096))
+
+
+def chunks(n: int, size: int) -> Iterable[slice]:
+    """Slices covering ``range(n)`` in steps of ``size``."""
+    for start in range(0, n, size):
+        yield slice(start, min(start + size, n))
+
+
+# ----- public API ------------------------------------------------------------------------
+@dataclass(frozen=True)
+class TransferFunctionData:
+    """Frequency response with labelled axes.
+
+    Attributes
+    ----------
+    f_hz : (nf,) frequencies, Hz
+    data : (nf, n_out, n_in) complex, output per unit input at ``s = 2 pi j f``
+    output_names, input_names : axis labels
+    """
+
+    f_hz: np.ndarray
+    data: np.ndarray
+    output_names: tuple[str, ...]
+    input_names: tuple[str, ...]
+
+    def transfer(self, input: str, output: str) -> np.ndarray:
+        """The SISO response from one input to one output, ``(nf,)`` complex."""
+        return self.data[
+            :, _index(self.output_names, output, "output"), _index(self.input_names, input, "input")
+        ]
+
+    def select(
+        self, inputs: Sequence[str] | None = None, outputs: Sequence[str] | None = None
+    ) -> TransferFunctionData:
+        """A sub-matrix by names."""
+        outs = list(self.output_names) if outputs is None else list(outputs)
+        ins = list(self.input_names) if inputs is None else list(inputs)
+        io = [_index(self.output_names, n, "output") for n in outs]
+        ii = [_index(self.input_names, n, "input") for n in ins]
+        return TransferFunctionData(self.f_hz, self.data[:, io][:, :, ii], tuple(outs), tuple(ins))
+
+
+def _index(names: Sequence[str], name: str, kind: str) -> int:
+    try:
+        return list(names).index(name)
+    except ValueError:
+        raise PerformanceError(f"no {kind} named {name!r}; {kind}s are {list(names)}") from None
+
+
+def signal_columns(diagram: Diagram, inputs: Sequence[str] | None = None) -> list[Column]:
+    """Columns for named exogenous signals: exported inputs and source output signals.
+
+    The default is every exported input signal, then every source output signal
+    (``source:port:label``), in diagram order.
+    """
+    available: dict[str, Column] = {}
+    for e in diagram.exported_inputs:
+        offset = diagram.block(e.block).input_offset(e.port)
+        for j, name in enumerate(e.names):
+            available[name] = Column("input", e.block, offset + j, name)
+    for src in diagram.sources:
+        for i, name in enumerate(src.output_names):
+            available[name] = Column("output", src.name, i, name)
+    if inputs is None:
+        return list(available.values())
+    missing = [n for n in inputs if n not in available]
+    if missing:
+        raise PerformanceError(
+            f"{diagram.name}: unknown inputs {missing}; exogenous signals are {list(available)}"
+        )
+    return [available[n] for n in inputs]
+
+
+def output_signals(
+    diagram: Diagram, outputs: Sequence[str] | None = None
+) -> tuple[list[tuple[str, int]], list[str]]:
+    """``(block, output index)`` and names of the requested exported outputs (default all)."""
+    available = {}
+    for e in diagram.exported_outputs:
+        offset = diagram.block(e.block).output_offset(e.port)
+        for i, name in enumerate(e.names):
+            available[name] = (e.block, offset + i)
+    names = list(available) if outputs is None else list(outputs)
+    missing = [n for n in names if n not in available]
+    if missing:
+        raise PerformanceError(
+            f"{diagram.name}: unknown outputs {missing}; outputs are {list(available)}"
+        )
+    return [available[n] for n in names], names
+
+
+def check_grid(f_hz: np.ndarray) -> np.ndarray:
+    """Frequencies as a checked float array (finite, > 0, strictly increasing), else an error."""
+    try:
+        return check_frequencies(f_hz, "f_hz")
+    except SpectrumError as exc:
+        raise PerformanceError(str(exc)) from None
+
+
+def frequency_response(
+    diagram: Diagram,
+    f_hz: np.ndarray,
+    inputs: Sequence[str] | None = None,
+    outputs: Sequence[str] | None = None,
+    memory_bytes: float = DEFAULT_MEMORY_BYTES,
+) -> TransferFunctionData:
+    """Frequency response of a diagram from exogenous signals to exported outputs.
+
+    Parameters
+    ----------
+    diagram : Diagram
+        A valid diagram (`Diagram.validate`).
+    f_hz : array (nf,)
+        Frequencies, Hz: finite, > 0, strictly increasing.
+    inputs : sequence of str, optional
+        Exported input signal names and/or source output signal names (``source:port:label``,
+        the response to a source's signals as if they were injection points). Default: all
+        exported inputs, then all source signals.
+    outputs : sequence of str, optional
+        Exported output names; default all.
+    memory_bytes : float
+        Working-memory budget of one frequency chunk.
+
+    Returns
+    -------
+    TransferFunctionData
+        ``data[k, i, j]`` = output i per unit input j at ``f_hz[k]``. Matches
+        ``control.frequency_response(diagram.to_statespace(), 2 pi f_hz)`` on exported inputs.
+    """
+    f = check_grid(f_hz)
+    plan = compile_diagram(diagram)
+    columns = signal_columns(diagram, inputs)
+    outs, out_names = output_signals(diagram, outputs)
+    data = np.empty((f.size, len(outs), len(columns)), dtype=complex)
+    for sl in chunks(f.size, chunk_size(plan, len(columns), memory_bytes)):
+        data[sl], _ = compose(plan, f[sl], columns, outs)
+    return TransferFunctionData(f, data, tuple(out_names), tuple(c.name for c in columns))
