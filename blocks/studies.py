@@ -126,7 +126,8 @@ def code_version(func: Any) -> str:
     """Version tag of a work function: the installed ``tpf-sci`` version plus its source hash.
 
     A ``functools.partial`` includes its bound arguments; a callable instance its class source
-    and its fields (when it is a dataclass).
+    and, when it is a dataclass of plain data, its fields (other field values are not part of
+    the version: keep study data in ``shared``).
     """
     try:
         version = metadata.version("tpf-sci")
@@ -149,7 +150,10 @@ def _source_hash(func: Any) -> str:
     except (OSError, TypeError):
         h.update(_qualname(func).encode())
     if dataclasses.is_dataclass(func) and not isinstance(func, type):
-        _feed(h, func)
+        try:
+            _feed(h, func)
+        except ExecutionError:
+            h.update(b"fields-not-fingerprinted")
     return h.hexdigest()[:16]
 
 

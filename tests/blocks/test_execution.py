@@ -20,6 +20,7 @@ from blocks.execution import (
     point_rng,
 )
 from blocks.studies import run_study
+from blocks.uncertainty import LogNormal, Normal, Uniform, monte_carlo
 
 N_POINTS = 40
 SEED = 1234
@@ -101,6 +102,7 @@ def test_results_independent_of_chunking(study):
     assert not np.allclose(a["y"], c["y"])
 
 
+@pytest.mark.slow
 def test_process_backend_survives_a_dying_worker(study, tmp_path):
     points, shared = study
     serial = run_study(noisy_linear, points, shared, chunk_size=5, seed=SEED)
@@ -120,6 +122,23 @@ def test_dask_monte_carlo_identical_to_serial(study, dask_backend):
     pids = run_study(worker_pid, points, None, dask_backend, chunk_size=2)["pid"]
     assert len(set(pids.tolist())) == 2, "both workers took part"
     assert os.getpid() not in set(pids.tolist())
+
+
+def damped_rms(params, shared):
+    """A nonlinear RMS-like model of damping, frequency and noise level (synthetic)."""
+    w = 2 * np.pi * params["f"]
+    return {"rms": params["level"] * np.sqrt(np.pi / (2 * params["zeta"] * w**3)) / shared}
+
+
+def test_dask_distributed_monte_carlo_equals_serial(dask_backend):
+    dists = {"zeta": LogNormal(1e-3, 0.3), "f": Uniform(1.0, 2.0), "level": Normal(1.0, 0.1)}
+    serial = monte_carlo(damped_rms, dists, 48, shared=2.0, seed=8, chunk_size=6)
+    dist = monte_carlo(
+        damped_rms, dists, 48, shared=2.0, seed=8, chunk_size=6, backend=dask_backend
+    )
+    np.testing.assert_array_equal(dist.outputs["rms"], serial.outputs["rms"])
+    for k in dists:
+        np.testing.assert_array_equal(dist.samples[k], serial.samples[k])
 
 
 def test_dask_survives_killed_worker(study, dask_backend, tmp_path):
