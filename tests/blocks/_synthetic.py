@@ -12,10 +12,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from blocks import Block, BlockError, Diagram, GainBlock, Port
+from blocks import Block, BlockError, Diagram, GainBlock, Port, SumBlock
 from blocks.spectra import check_frequencies
 from models.control import AttitudeController
-from models.filters import Isolator, OpticalControl
+from models.filters import Isolator, OpticalControl, sensor_noise
 
 TWO_PI = 2 * np.pi
 FORCE = Port("u", ("Fx", "Fy", "Fz", "Tx", "Ty", "Tz"), ("N",) * 3 + ("N*m",) * 3)
@@ -132,10 +132,13 @@ def flexible_loop(
     oc_bandwidth_hz: float = 0.5,
     acs_bandwidth_hz: float = 0.05,
     inertia: float = 200.0,
+    noise_rms: float | None = None,
 ) -> Diagram:
     """Disturbance (exported ``Fx..Tz``) -> isolator -> modal plant -> Cmatrix -> high-pass
     (exported ``OPD0..``), with a collocated PD attitude loop plant.att -> acs -> act -> plant.tau
-    (``act`` a unit-gain actuator). Without ``acs`` the torque input is grounded."""
+    (``act`` a unit-gain actuator). Without ``acs`` the torque input is grounded. With
+    ``noise_rms`` a sensor-noise source (corner 1 Hz) is added to the Cmatrix output before the
+    high-pass (block ``meas``)."""
     rng = np.random.default_rng(seed + 1)
     plant = modal_plant(n_modes, zeta=zeta, seed=seed)
     perf_in = plant.outputs[0]
@@ -147,7 +150,14 @@ def flexible_loop(
     d.add(OpticalControl("oc", perf, perf, bandwidth_hz=oc_bandwidth_hz))
     d.connect("iso.u", "plant.u")
     d.connect("plant.y", "cmat.y")
-    d.connect("cmat.p", "oc.p")
+    if noise_rms is None:
+        d.connect("cmat.p", "oc.p")
+    else:
+        d.add(sensor_noise("noise", perf, [noise_rms] * n_perf, corner_hz=1.0))
+        d.add(SumBlock("meas", [perf, perf.renamed("n")], perf))
+        d.connect("cmat.p", "meas.p")
+        d.connect("noise.p", "meas.n")
+        d.connect("meas.p", "oc.p")
     d.export_input("iso.u", prefix="")
     d.export_output("oc.p", prefix="")
     if acs:

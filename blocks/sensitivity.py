@@ -1,0 +1,210 @@
+"""Analytic gradients of output RMS with respect to block and source parameters.
+
+For a block parameter p of block b, the chain rule along the graph (including every loop solve,
+``d (I - L)^-1 = (I - L)^-1 dL (I - L)^-1``) collapses to one expression: a change ``dH_b`` of
+the block's response acts like an injection ``dH_b U_b`` at the block's outputs, so
+
+    dT = T_b (dH_b U_b)
+
+with ``U_b`` the block's closed-loop input response to the stochastic inputs and ``T_b`` the
+closed-loop response of the outputs to an injection at ``b``'s outputs (both from one
+composition, `blocks.frequency.compose`). Then ``dS_y = dT S T^H + T S dT^H`` (+ ``T dS T^H`` for a
+source spectrum parameter, `SourceBlock.spectrum_derivative`), ``d var_i = integral Re dS_y,ii``
+on the same grid as the variance (so the gradient is that of the discretised RMS), and
+``d rms_i = d var_i / (2 rms_i)``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from blocks.block import Block, BlockError
+from blocks.diagram import Diagram, DiagramError
+from blocks.freqgrid import FrequencyGrid, frequency_grid
+from blocks.frequency import (
+    DEFAULT_MEMORY_BYTES,
+    Column,
+    PerformanceError,
+    chunk_size,
+    chunks,
+    compile_diagram,
+    compose,
+    output_signals,
+)
+from blocks.performance import (
+    analyze,
+    evaluate_spectrum,
+    group_slices,
+    output_psd,
+    stochastic_groups,
+    trapezoid_weights,
+)
+from blocks.spectra import Spectrum
+
+__all__ = ["GradientResult", "finite_difference_gradient", "rms_gradient"]
+
+
+@dataclass(frozen=True)
+class GradientResult:
+    """Derivatives of output variance and RMS with respect to parameters.
+
+    Attributes
+    ----------
+    output_names : labels of rows
+    parameters : ``"block.parameter"`` labels of columns
+    rms : (ny,) RMS at the nominal parameters
+    d_variance : (ny, n_par) d var / d p, output units^2 per parameter unit
+    d_rms : (ny, n_par) d rms / d p
+    """
+
+    output_names: tuple[str, ...]
+    parameters: tuple[str, ...]
+    rms: np.ndarray
+    d_variance: np.ndarray
+    d_rms: np.ndarray
+
+    def of(self, output: str, parameter: str) -> float:
+        """d rms(output) / d parameter."""
+        for names, name, kind in (
+            (self.output_names, output, "output"),
+            (self.parameters, parameter, "parameter"),
+        ):
+            if name not in names:
+                raise PerformanceError(f"no {kind} {name!r}; have {list(names)}")
+        return float(self.d_rms[self.output_names.index(output), self.parameters.index(parameter)])
+
+
+def _parse(diagram: Diagram, ref: str) -> tuple[Block, str]:
+    if not isinstance(ref, str) or ref.count(".") != 1:
+        raise PerformanceError(f"parameter reference must be 'block.parameter', got {ref!r}")
+    name, param = ref.split(".")
+    try:
+        block = diagram.block(name)
+    except DiagramError as exc:
+        raise PerformanceError(str(exc)) from None
+    if param not in block.parameters:
+        raise PerformanceError(
+            f"block {name!r} has no parameter {param!r}; it has {sorted(block.parameters)}"
+        )
+    return block, param
+
+
+def rms_gradient(
+    diagram: Diagram,
+    parameters: Sequence[str],
+    grid: FrequencyGrid | np.ndarray | None = None,
+    input_spectra: Mapping[str, Spectrum] | None = None,
+    outputs: Sequence[str] | None = None,
+    memory_bytes: float = DEFAULT_MEMORY_BYTES,
+) -> GradientResult:
+    """d(RMS)/d(parameter), analytic through the composition.
+
+    Parameters
+    ----------
+    diagram : Diagram
+    parameters : sequence of ``"block.parameter"``
+        Block parameters (through ``response_derivative``) or source parameters (through
+        ``spectrum_derivative``).
+    grid, input_spectra, outputs :
+        As in `blocks.performance.analyze` (the grid is held fixed).
+
+    Raises
+    ------
+    PerformanceError
+        Unknown block or parameter, or an output with zero RMS whose variance changes.
+    """
+    refs = [_parse(diagram, p) for p in parameters]
+    groups, _ = stochastic_groups(diagram, input_spectra)
+    if not groups:
+        raise PerformanceError(f"{diagram.name}: no stochastic input")
+    if grid is None:
+        grid = frequency_grid(diagram, input_spectra=input_spectra)
+    f = grid.f_hz if isinstance(grid, FrequencyGrid) else FrequencyGrid.from_array(grid).f_hz
+    plan = compile_diagram(diagram)
+    outs, out_names = output_signals(diagram, outputs)
+    stoch = [c for g in groups for c in g.columns]
+    n_s = len(stoch)
+    slices = group_slices(groups)
+    perturbed = list(dict.fromkeys(b.name for b, _ in refs if not b.is_source))
+    inj, columns = {}, list(stoch)
+    for name in perturbed:
+        block = diagram.block(name)
+        inj[name] = slice(len(columns), len(columns) + block.n_outputs)
+        columns += [Column("output", name, i, n) for i, n in enumerate(block.output_names)]
+    weights = trapezoid_weights(f)
+    variance = np.zeros(len(outs))
+    dvar = np.zeros((len(outs), len(refs)))
+    for sl in chunks(f.size, chunk_size(plan, len(columns), memory_bytes)):
+        fc, w = f[sl], weights[sl]
+        Y, U = compose(plan, fc, columns, outs, record_inputs=perturbed)
+        T = Y[:, :, :n_s]
+        S_list = [evaluate_spectrum(g, fc) for g in groups]
+        variance += w @ np.einsum("fii->fi", output_psd(T, S_list, slices)).real
+        for k, (block, param) in enumerate(refs):
+            if block.is_source:
+                gi = next(i for i, g in enumerate(groups) if g.source == block.name)
+                dS = block.spectrum_derivative(fc, param)
+                d = _diag_quadratic(T[:, :, slices[gi]], dS, T[:, :, slices[gi]])
+            else:
+                dH = block.response_derivative(fc, param)
+                dT = Y[:, :, inj[block.name]] @ (dH @ U[block.name][:, :, :n_s])
+                d = 2 * sum(
+                    _diag_quadratic(dT[:, :, s], S, T[:, :, s])
+                    for S, s in zip(S_list, slices, strict=True)
+                )
+            dvar[:, k] += w @ d
+    rms = np.sqrt(variance)
+    zero = rms == 0
+    if np.any(zero & np.any(dvar != 0, axis=1)):
+        bad = [out_names[i] for i in np.flatnonzero(zero)]
+        raise PerformanceError(f"outputs {bad} have zero RMS: d rms is undefined")
+    with np.errstate(divide="ignore", invalid="ignore"):
+        drms = np.where(zero[:, None], 0.0, dvar / (2 * rms[:, None]))
+    return GradientResult(tuple(out_names), tuple(parameters), rms, dvar, drms)
+
+
+def _diag_quadratic(X: np.ndarray, S: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    """``Re diag(X S Y^H)`` per frequency, ``(nf, ny)``."""
+    return np.sum((X @ S) * np.conj(Y), axis=2).real
+
+
+def finite_difference_gradient(
+    diagram: Diagram,
+    parameters: Sequence[str],
+    grid: FrequencyGrid | np.ndarray,
+    input_spectra: Mapping[str, Spectrum] | None = None,
+    outputs: Sequence[str] | None = None,
+    rel_step: float = 1e-4,
+) -> GradientResult:
+    """Central finite differences of `analyze` RMS on a fixed grid (a check of `rms_gradient`).
+
+    The step is ``rel_step * |p|`` (``rel_step`` if ``p == 0``).
+    """
+    nominal = analyze(diagram, grid, input_spectra, outputs, modal=False, check_stability=False)
+    cols_v, cols_r = [], []
+    for ref in parameters:
+        block, param = _parse(diagram, ref)
+        p = block.parameters[param]
+        h = rel_step * (abs(p) if p != 0 else 1.0)
+        res = []
+        for value in (p + h, p - h):
+            variant = diagram.copy()
+            try:
+                variant.replace(block.with_parameters(**{param: value}))
+            except BlockError as exc:
+                raise PerformanceError(f"cannot perturb {ref}: {exc}") from None
+            res.append(
+                analyze(variant, grid, input_spectra, outputs, modal=False, check_stability=False)
+            )
+        cols_v.append((res[0].variance - res[1].variance) / (2 * h))
+        cols_r.append((res[0].rms - res[1].rms) / (2 * h))
+    return GradientResult(
+        nominal.output_names,
+        tuple(parameters),
+        nominal.rms,
+        np.column_stack(cols_v),
+        np.column_stack(cols_r),
+    )
