@@ -2,7 +2,9 @@
 
 No pyNastran: the formats are plain text. Supported bulk data: GRID, CBAR, CBEAM (constant
 section), PBAR, PBARL/PBEAML (ROD, TUBE), PROD (read only), CQUAD4, CTRIA3, PSHELL, MAT1, CONM2,
-RBE2, SPC, SPC1, EIGRL, PARAM; small, large and free-field formats, continuations, INCLUDE.
+RBE2, SPC, SPC1, EIGRL, PARAM, CORD2R (for GRID CP); small, large and free-field formats,
+continuations, INCLUDE. The .f06 importer reads eigenvalues, eigenvectors and the grid point
+weight table of a normal-modes run into a ``models.structure.Modes``.
 
 >>> from models.structure.nastran import read_model, write_deck, read_f06
 """
@@ -11,15 +13,26 @@ from models.structure.nastran.cards import CARD_TYPES, SKIPPED_CARDS
 from models.structure.nastran.convert import DeckModel, deck_to_model, model_to_cards
 from models.structure.nastran.deck import Deck, parse_deck, read_deck
 from models.structure.nastran.errors import F06Error, NastranError, NastranWarning, Source
+from models.structure.nastran.f06 import F06Modes, GridPointWeight, parse_f06, read_f06
 from models.structure.nastran.files import deck_text, read_model, write_deck
+from models.structure.nastran.modal import (
+    NASTRAN_DOF_NAMES,
+    ModalModel,
+    modal_model,
+    read_f06_modal_model,
+)
 from models.structure.nastran.writer import format_bulk, format_card, format_deck
 
 __all__ = [
     "CARD_TYPES",
+    "NASTRAN_DOF_NAMES",
     "SKIPPED_CARDS",
     "Deck",
     "DeckModel",
     "F06Error",
+    "F06Modes",
+    "GridPointWeight",
+    "ModalModel",
     "NastranError",
     "NastranWarning",
     "Source",
@@ -28,9 +41,13 @@ __all__ = [
     "format_bulk",
     "format_card",
     "format_deck",
+    "modal_model",
     "model_to_cards",
     "parse_deck",
+    "parse_f06",
     "read_deck",
+    "read_f06",
+    "read_f06_modal_model",
     "read_model",
     "write_deck",
 ]

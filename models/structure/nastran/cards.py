@@ -12,6 +12,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from models.structure.nastran.errors import NastranError, Source
 from models.structure.nastran.fields import parse_integer, parse_real
 from models.structure.nastran.lexer import RawCard
@@ -23,6 +25,7 @@ __all__ = [
     "Cbar",
     "Cbeam",
     "Conm2",
+    "Cord2r",
     "Cquad4",
     "Ctria3",
     "Eigrl",
@@ -140,27 +143,72 @@ class _Fields:
 # ---------------------------------------------------------------- geometry and elements
 @dataclass(frozen=True)
 class Grid:
-    """GRID: a grid point in the basic system (CP = CD = 0), with optional permanent SPC."""
+    """GRID: a grid point; ``xyz`` in coordinate system ``cp`` (0: basic, else a CORD2R).
+
+    The displacement system CD must be basic (0): our DOF are global. ``ps``: permanent SPC.
+    """
 
     nid: int
     xyz: tuple[float, float, float]
     ps: str = ""
+    cp: int = 0
     source: Source | None = field(default=None, compare=False, repr=False)
 
     @classmethod
     def parse(cls, f: _Fields) -> list[Grid]:
         nid = f.id(0, "ID")
         f.label = f"GRID {nid}"
-        for i, name in ((1, "CP"), (5, "CD")):
-            if f.int(i, name, 0) != 0:
-                raise f.fail(i, name, "must be 0 or blank (coordinate systems are not supported)")
+        cp = f.int(1, "CP", 0)
+        if cp < 0:
+            raise f.fail(1, "CP", f"must be 0 or a CORD2R id, got {cp}")
+        if f.int(5, "CD", 0) != 0:
+            raise f.fail(5, "CD", "must be 0 or blank (our DOF are in the basic system)")
         xyz = (f.real(2, "X1", 0.0), f.real(3, "X2", 0.0), f.real(4, "X3", 0.0))
         f.zero(7, "SEID", "superelements")
         f.end(8)
-        return [cls(nid, xyz, f.dofs(6, "PS", ""), f.raw.source)]
+        return [cls(nid, xyz, f.dofs(6, "PS", ""), cp, f.raw.source)]
 
     def to_fields(self) -> list[Value]:
-        return [self.nid, None, *self.xyz, None, self.ps or None]
+        return [self.nid, self.cp or None, *self.xyz, None, self.ps or None]
+
+
+@dataclass(frozen=True)
+class Cord2r:
+    """CORD2R: rectangular system ``cid`` defined in system ``rid`` by origin ``a``, a point
+    ``b`` on its z axis and a point ``c`` in its x-z plane."""
+
+    cid: int
+    rid: int
+    a: tuple[float, float, float]
+    b: tuple[float, float, float]
+    c: tuple[float, float, float]
+    source: Source | None = field(default=None, compare=False, repr=False)
+
+    @classmethod
+    def parse(cls, f: _Fields) -> list[Cord2r]:
+        cid = f.id(0, "CID")
+        f.label = f"CORD2R {cid}"
+        rid = f.int(1, "RID", 0)
+        names = ("A1", "A2", "A3", "B1", "B2", "B3", "C1", "C2", "C3")
+        v = [f.real(2 + k, n, 0.0) for k, n in enumerate(names[:6])]
+        v += [f.real(8 + k, n, 0.0) for k, n in enumerate(names[6:])]
+        f.end(11)
+        a, b, c = tuple(v[0:3]), tuple(v[3:6]), tuple(v[6:9])
+        z, xz = np.subtract(b, a), np.subtract(c, a)
+        if np.linalg.norm(np.cross(z, xz)) <= 1e-12 * np.linalg.norm(z) * np.linalg.norm(xz):
+            raise f.fail(2, "A1", "points A, B, C are collinear: the system is undefined")
+        return [cls(cid, rid, a, b, c, f.raw.source)]  # type: ignore[arg-type]
+
+    def axes(self) -> np.ndarray:
+        """Rows: the unit x, y, z axes in system ``rid``."""
+        ez = np.subtract(self.b, self.a)
+        ez = ez / np.linalg.norm(ez)
+        ey = np.cross(ez, np.subtract(self.c, self.a))
+        ey = ey / np.linalg.norm(ey)
+        return np.array([np.cross(ey, ez), ey, ez])
+
+    def to_fields(self) -> list[Value]:
+        return [self.cid, self.rid or None, *self.a, *self.b, *self.c]
 
 
 def _orientation(f: _Fields) -> tuple[tuple[float, float, float] | None, int | None]:
@@ -663,6 +711,7 @@ class Param:
 
 Card = (
     Grid
+    | Cord2r
     | Cbar
     | Cbeam
     | Cquad4
@@ -683,6 +732,7 @@ Card = (
 
 CARD_TYPES: dict[str, Callable[[_Fields], list]] = {
     "GRID": Grid.parse,
+    "CORD2R": Cord2r.parse,
     "CBAR": Cbar.parse,
     "CBEAM": Cbeam.parse,
     "CQUAD4": Cquad4.parse,
@@ -704,6 +754,7 @@ CARD_TYPES: dict[str, Callable[[_Fields], list]] = {
 #: Card name written for each record type.
 CARD_NAMES = {
     Grid: "GRID",
+    Cord2r: "CORD2R",
     Cbar: "CBAR",
     Cbeam: "CBEAM",
     Cquad4: "CQUAD4",

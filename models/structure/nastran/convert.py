@@ -44,6 +44,7 @@ from models.structure.nastran.cards import (
     Cbar,
     Cbeam,
     Conm2,
+    Cord2r,
     Cquad4,
     Ctria3,
     Eigrl,
@@ -58,6 +59,8 @@ from models.structure.nastran.cards import (
 )
 from models.structure.nastran.deck import Deck
 from models.structure.nastran.errors import NastranError, NastranWarning, Source
+from models.structure.nastran.fields import format_real, parse_real
+from models.structure.nastran.writer import FIELD_WIDTH
 from models.structure.properties import BeamSection, Material
 
 __all__ = [
@@ -191,13 +194,14 @@ class _Builder:
 
     # ------------------------------------------------------------ model pieces
     def grids(self) -> None:
+        positions = self.deck.positions()
         for g in self.deck.of_type(Grid):
-            self.guard(g, lambda g=g: self.model.add_node(g.nid, g.xyz))
+            self.guard(g, lambda g=g: self.model.add_node(g.nid, positions[g.nid]))
             if g.ps:
                 self.model.add_spc(g.nid, g.ps)
 
     def beams(self) -> None:
-        xyz = {g.nid: np.array(g.xyz) for g in self.deck.of_type(Grid)}
+        xyz = self.deck.positions()
         for b in self.deck.of_type(Cbar) + self.deck.of_type(Cbeam):
             v = np.array(b.x) if b.x is not None else xyz[b.g0] - xyz[b.ga]
             sec = self.section(b.pid)
@@ -231,7 +235,7 @@ class _Builder:
             )
 
     def masses(self) -> None:
-        xyz = {g.nid: np.array(g.xyz) for g in self.deck.of_type(Grid)}
+        xyz = self.deck.positions()
         w = self.wtmass
         for c in self.deck.of_type(Conm2):
             i11, i21, i22, i31, i32, i33 = c.inertia
@@ -345,9 +349,41 @@ def _conm2_inertia(tensor: np.ndarray) -> tuple[float, ...]:
     return (t[0, 0], -t[1, 0], t[1, 1], -t[2, 0], -t[2, 1], t[2, 2])
 
 
-def model_to_cards(model: FEModel, f_max_hz: float, mass: str = "consistent") -> list[Card]:
+def _grids(model: FEModel, width: int, local_systems: bool) -> list[Card]:
+    """GRIDs, each in basic coordinates if they print exactly in ``width`` characters, else (with
+    ``local_systems``) in a CORD2R parallel to basic with the nearest integer point as origin:
+    the local coordinates x - round(x) are exact and keep every digit the field can hold."""
+    grids: list[Card] = []
+    systems: dict[tuple[float, ...], int] = {}
+    for nid, xyz in zip(model.node_ids, model.coordinates, strict=True):
+        x = tuple(float(c) for c in xyz)
+        if not local_systems or all(parse_real(format_real(c, width)) == c for c in x):
+            grids.append(Grid(nid, x))
+            continue
+        origin = tuple(float(np.round(c)) for c in x)
+        cid = systems.setdefault(origin, len(systems) + 1)
+        grids.append(Grid(nid, tuple(c - o for c, o in zip(x, origin, strict=True)), cp=cid))
+    cords: list[Card] = [
+        Cord2r(cid, 0, o, (o[0], o[1], o[2] + 1.0), (o[0] + 1.0, o[1], o[2]))
+        for o, cid in systems.items()
+    ]
+    return cords + grids
+
+
+def model_to_cards(
+    model: FEModel,
+    f_max_hz: float,
+    mass: str = "consistent",
+    field_format: str = "large",
+    local_systems: bool = True,
+) -> list[Card]:
     """Card records for ``model`` analysed up to ``f_max_hz`` with ``mass`` ("consistent" or
     "lumped"); SPCs in set 1, EIGRL set 1 (mass-normalised), PARAM GRDPNT 0 for the weight table.
+
+    ``local_systems`` (default True) writes a grid whose basic coordinates would be rounded in
+    the ``field_format`` width relative to an integer-origin CORD2R (see ``_grids``): with large
+    fields, a node at x = -19.87... keeps 15 instead of 14 significant digits of its offset from
+    nearby nodes, which is what a round trip of K to 1e-12 needs on the TPF mirror meshes.
     """
     if mass not in ("consistent", "lumped"):
         raise ValueError(f"mass must be 'consistent' or 'lumped', got {mass!r}")
@@ -357,10 +393,9 @@ def model_to_cards(model: FEModel, f_max_hz: float, mass: str = "consistent") ->
     if mass == "consistent":
         cards.append(Param("COUPMASS", 1))
     cards.append(Eigrl(1, None, float(f_max_hz), None, "MASS"))
-    cards += [
-        Grid(n, tuple(float(c) for c in xyz))
-        for n, xyz in zip(model.node_ids, model.coordinates, strict=True)
-    ]
+    if field_format not in FIELD_WIDTH:
+        raise ValueError(f"field_format must be one of {tuple(FIELD_WIDTH)}, got {field_format!r}")
+    cards += _grids(model, FIELD_WIDTH[field_format], local_systems)
     mids: dict[Material, int] = {}
     pids: dict[tuple, int] = {}
 

@@ -14,12 +14,15 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from models.structure.nastran.cards import (
     SKIPPED_CARDS,
     Card,
     Cbar,
     Cbeam,
     Conm2,
+    Cord2r,
     Cquad4,
     Ctria3,
     Eigrl,
@@ -48,7 +51,6 @@ OUTPUT_PARAMS = frozenset(
         "POST",
         "POSTEXT",
         "OUGCORD",
-        "GRDPNT",
         "PRGPST",
         "PATVER",
         "NOCOMPS",
@@ -79,8 +81,9 @@ OUTPUT_PARAMS = frozenset(
         "TINY",
     }
 )
-#: PARAMs the converter interprets (see models.structure.nastran.convert).
-MODEL_PARAMS = frozenset({"COUPMASS", "WTMASS", "AUTOSPC", "K6ROT"})
+#: PARAMs the converter interprets (see models.structure.nastran.convert); GRDPNT only asks
+#: for the weight table the f06 importer reads (our decks write it), so it is accepted quietly.
+MODEL_PARAMS = frozenset({"COUPMASS", "WTMASS", "AUTOSPC", "K6ROT", "GRDPNT"})
 
 _CASE_STRUCTURAL = frozenset({"MPC", "K2GG", "M2GG", "B2GG", "K42GG", "K2PP", "M2PP", "B2PP"})
 _CASE_QUIET = frozenset(
@@ -157,6 +160,28 @@ class Deck:
     def grids(self) -> dict[int, Grid]:
         """GRID records by id."""
         return {g.nid: g for g in self.of_type(Grid)}
+
+    def positions(self) -> dict[int, np.ndarray]:
+        """Basic-system coordinates of every GRID (CP systems resolved), by id."""
+        systems = {c.cid: c for c in self.of_type(Cord2r)}
+        frames: dict[int, tuple[np.ndarray, np.ndarray]] = {0: (np.zeros(3), np.eye(3))}
+
+        def frame(cid: int, chain: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+            if cid in frames:
+                return frames[cid]
+            c = systems[cid]
+            if cid in chain:
+                raise NastranError(f"CORD2R {cid}: RID chain {chain} is circular", c.source)
+            origin, axes = frame(c.rid, (*chain, cid))
+            a, b, p = (origin + np.asarray(q, dtype=float) @ axes for q in (c.a, c.b, c.c))
+            frames[cid] = (a, Cord2r(cid, 0, tuple(a), tuple(b), tuple(p)).axes())
+            return frames[cid]
+
+        out = {}
+        for g in self.of_type(Grid):
+            origin, axes = frame(g.cp, ())
+            out[g.nid] = np.array(g.xyz) if g.cp == 0 else origin + np.array(g.xyz) @ axes
+        return out
 
     @property
     def materials(self) -> dict[int, Mat1]:
@@ -303,6 +328,15 @@ def _check_params(params: list[Param], notes: _Notes) -> None:
 
 def _check_references(deck: Deck) -> None:
     grids, props, mats = deck.grids, deck.properties, deck.materials
+    systems = {c.cid for c in deck.of_type(Cord2r)} | {0}
+    for card, cid, name in [(g, g.cp, "CP") for g in grids.values()] + [
+        (c, c.rid, "RID") for c in deck.of_type(Cord2r)
+    ]:
+        if cid not in systems:
+            raise NastranError(
+                f"{type(card).__name__.upper()} {_ident(card)}: {name} {cid} is not a CORD2R",
+                card.source,
+            )
 
     def need_grid(card: Card, nid: int, name: str) -> None:
         if nid not in grids:
@@ -341,7 +375,7 @@ def _check_references(deck: Deck) -> None:
 
 
 def _ident(card: Card) -> str:
-    for name in ("eid", "sid", "pid", "nid"):
+    for name in ("eid", "sid", "pid", "nid", "cid"):
         if hasattr(card, name):
             return str(getattr(card, name))
     return ""
@@ -380,6 +414,7 @@ def parse_deck(text: str, file: str = "<string>", base: Path | None = None) -> D
     cards.extend(case_params)
     deck = Deck(tuple(cards), sol, chosen.get("SPC"), chosen.get("METHOD"), ())
     _unique(deck.of_type(Grid), "nid", "GRID")
+    _unique(deck.of_type(Cord2r), "cid", "CORD2R")
     _unique(deck.elements, "eid", "element")
     _unique([c for c in cards if isinstance(c, PROPERTY_TYPES)], "pid", "property")
     _unique(deck.of_type(Mat1), "mid", "MAT1")

@@ -23,6 +23,7 @@ def deck_text(
     mass: str = "consistent",
     field_format: str = "large",
     title: str = "tpf-sci FE model",
+    local_systems: bool = True,
 ) -> str:
     """A SOL 103 input file for ``model``: modes up to ``f_max_hz`` (Hz), eigenvectors printed.
 
@@ -38,8 +39,11 @@ def deck_text(
         "large" (16 columns, ~14 digits) round-trips K and M to 1e-12; "small" keeps ~6 digits.
     title : str
         Case-control TITLE (at most 64 characters).
+    local_systems : bool
+        Write grids whose coordinates the field would round in integer-origin CORD2R systems
+        (see ``model_to_cards``).
     """
-    cards = model_to_cards(model, f_max_hz, mass)
+    cards = model_to_cards(model, f_max_hz, mass, field_format, local_systems)
     case = [f"TITLE = {title[:64]}", "ECHO = NONE"]
     if model.spcs:
         case.append("SPC = 1")

@@ -15,16 +15,26 @@ from pathlib import Path
 from models.structure.nastran.cards import CARD_NAMES, Card
 from models.structure.nastran.fields import format_field
 
-__all__ = ["FIELD_FORMATS", "format_bulk", "format_card", "format_deck", "write_text_atomic"]
+__all__ = [
+    "FIELD_FORMATS",
+    "FIELD_WIDTH",
+    "format_bulk",
+    "format_card",
+    "format_deck",
+    "write_text_atomic",
+]
 
 FIELD_FORMATS = ("small", "large")
+#: Characters per data field of each format.
+FIELD_WIDTH = {"small": 8, "large": 16}
 
 
 def format_card(name: str, fields: Sequence, field_format: str = "large") -> list[str]:
     """Lines of one card: ``fields`` are the data fields (field 2 onwards, 8 per logical line)."""
     if field_format not in FIELD_FORMATS:
         raise ValueError(f"field_format must be one of {FIELD_FORMATS}, got {field_format!r}")
-    per_line, width = (8, 8) if field_format == "small" else (4, 16)
+    width = FIELD_WIDTH[field_format]
+    per_line = 64 // width
     values = list(fields)
     while values and values[-1] is None:
         values.pop()
