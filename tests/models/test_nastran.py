@@ -250,6 +250,48 @@ def test_spc_sets_and_autospc():
         quiet(deck_to_model, quiet(parse_deck, text), spc_set=5)
 
 
+def test_cord2r_systems_chained_and_rotated():
+    """System 5: origin (1, 2, 3), z along basic x, x-z plane through basic y: its x axis is
+    basic y and its y axis basic z. System 6 is system 5 shifted by (1, 0, 0) in 5's axes."""
+    text = (
+        "CORD2R,5,,1.,2.,3.,2.,2.,3.\n,1.,3.,3.\n"
+        "CORD2R,6,5,1.,0.,0.,1.,0.,1.\n,2.,0.,0.\n"
+        "GRID,1,5,1.,2.,3.\nGRID,2,6,0.,0.,0.\nGRID,3,7,0.,0.,0.\n"
+    )
+    with pytest.raises(NastranError, match=r"line 7: GRID 3: CP 7 is not a CORD2R"):
+        parse_deck(text)
+    positions = parse_deck(text.replace("GRID,3,7,", "GRID,3,,")).positions()
+    np.testing.assert_allclose(positions[1], [4.0, 3.0, 5.0], atol=1e-15)
+    np.testing.assert_allclose(positions[2], [1.0, 3.0, 3.0], atol=1e-15)
+
+
+def test_cbar_plane_one_is_resisted_by_i1():
+    """NASTRAN: plane 1 holds the bar axis and the orientation vector, and I1 resists bending
+    in it. A cantilever along x with v = z, loaded along z, deflects P L^3 / (3 E I1)."""
+    text = GOOD_BEAM.replace("0.,1.,0.", "0.,0.,1.").replace("1.e-9,2.e-9", "1.e-9,4.e-9")
+    model = quiet(deck_to_model, quiet(parse_deck, text)).model
+    model.add_spc(1, "123456")
+    K, M = assemble(model)
+    Kr, _, T, _ = reduce(model, K, M)
+    load = np.zeros(model.n_dof)
+    load[model.dof_index(2, 2)] = 1.0
+    deflection = (T @ spla.spsolve(Kr.tocsc(), T.T @ load))[model.dof_index(2, 2)]
+    assert deflection == pytest.approx(1.0 / (3 * 7.0e10 * 1.0e-9), rel=1e-12)
+
+
+def test_conm2_cg_position_grid_spc_and_wtmass():
+    text = GOOD_BEAM.replace("GRID,2,,1.,0.,0.", "GRID,2,,1.,0.,0.,,3").replace(
+        "ENDDATA", "CONM2,5,2,-1,10.,1.,0.5,0.\nPARAM,WTMASS,0.5\nENDDATA"
+    )
+    model = quiet(deck_to_model, quiet(parse_deck, text)).model
+    assert model.spcs == {2: {2}}
+    (point,) = model.masses
+    assert point.mass == 5.0
+    np.testing.assert_array_equal(point.offset, [0.0, 0.5, 0.0])
+    beam = 2700.0 * 1.0e-4 * 1.0 * 0.5
+    assert mass_properties(model).mass == pytest.approx(5.0 + beam, rel=1e-14)
+
+
 # ---------------------------------------------------------------- round trips of our models
 def representative_model() -> FEModel:
     """Beams in several orientations with unequal Iy/Iz, a warped quad and triangles away from
@@ -358,6 +400,9 @@ def test_nominal_tpf_deck_round_trip(tmp_path):
     dm = read_model(path)
     assert dm.mass == "consistent" and dm.f_max_hz == ConstantsVector().f_max_hz
     assert not dm.notes
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", NastranWarning)
+        read_deck(path)  # our own deck reads without a single warning
     _matrices_close(m0, dm.model, "consistent", 1e-12)
     _matrices_close(m0, dm.model, "lumped", 1e-12)
     # Same modes: the Rayleigh quotients of the original modes in both models differ by no

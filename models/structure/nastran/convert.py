@@ -2,9 +2,10 @@
 
 Deck -> FEModel (``deck_to_model``)
 -----------------------------------
-* GRID -> node (deck order); PS -> SPC. CBAR (PBAR, PBARL) and CBEAM (PBEAML) -> beam with the
-  orientation vector X or the direction GA -> G0; PBAR I1 (plane 1, the plane of the
-  orientation vector) -> ``BeamSection.Iz``, I2 -> ``Iy``. CQUAD4/CTRIA3 + PSHELL -> shell.
+* GRID -> node (deck order) at its basic position (CP: CORD2R systems resolved); PS -> SPC.
+  CBAR (PBAR, PBARL) and CBEAM (PBEAML) -> beam with the orientation vector X or the direction
+  GA -> G0; PBAR I1 (plane 1, the plane of the orientation vector) -> ``BeamSection.Iz``,
+  I2 -> ``Iy``. CQUAD4/CTRIA3 + PSHELL -> shell.
   CONM2 -> point mass (NASTRAN's -I21, -I31, -I32 off-diagonal convention). RBE2 (CM = 123456)
   -> rigid link. SPC/SPC1 of the selected set -> SPC. MAT1 -> Material, checking that a given G
   agrees with E / (2 (1 + nu)), the shear modulus our elements use.
@@ -16,17 +17,19 @@ Deck -> FEModel (``deck_to_model``)
   rigid link or SPC connects (their mass, if any, leaves the dynamics, as in NASTRAN).
 * Our beam is Euler-Bernoulli and our shell Kirchhoff (DKT): transverse shear flexibility
   (PBAR K1/K2, the shear factors NASTRAN derives for PBARL/PBEAML library sections, PSHELL MID3)
-  is neglected with a warning (``transverse_shear="warn"``) or refused (``"error"``). For
-  slender members (length/radius above ~50) the effect on frequencies is below 0.1%.
+  is neglected with a warning (``transverse_shear="warn"``) or refused (``"error"``). It
+  scales as (radius / length)^2: 1.4% on the first mode of the reference cantilever (length /
+  radius = 10), under 0.1% on a member's own bending modes for length / radius above 40.
 
 FEModel -> cards (``model_to_cards``)
 -------------------------------------
-GRID in ``node_ids`` order; one MAT1 per distinct Material (G left blank: NASTRAN derives the
-same E / (2 (1 + nu))); one PBAR per distinct (section, material) with K1/K2 blank (no shear
-flexibility, as our element); CBAR with the stored orientation vector; CQUAD4/CTRIA3 + PSHELL
-(MID3 blank: no transverse shear, as DKT); CONM2; RBE2 123456; SPC1 grouped by component;
-EIGRL up to the cutoff frequency with mass normalisation; PARAM COUPMASS 1 for consistent mass.
-Element ids are the FEModel's.
+GRID in ``node_ids`` order (in an integer-origin CORD2R parallel to basic when the field
+would round its basic coordinates, see ``model_to_cards``); one MAT1 per distinct Material (G
+blank: NASTRAN derives the same E / (2 (1 + nu))); one PBAR per distinct (section, material)
+with K1/K2 blank (no shear flexibility, as our element); CBAR with the stored orientation
+vector; CQUAD4/CTRIA3 + PSHELL (MID3 blank: no transverse shear, as DKT); CONM2; RBE2 123456;
+SPC1 grouped by component; EIGRL up to the cutoff frequency with mass normalisation; PARAM
+COUPMASS 1 for consistent mass. Element ids are the FEModel's.
 """
 
 from __future__ import annotations
@@ -112,6 +115,8 @@ class _Builder:
         self.model = FEModel()
         self.notes: list[str] = []
         self.params = deck.params
+        self.properties, self.materials_by_id = deck.properties, deck.materials
+        self.xyz = deck.positions()
         self.wtmass = float(self._param("WTMASS", 1.0))
         self._materials: dict[int, Material] = {}
         self._sections: dict[int, BeamSection] = {}
@@ -136,7 +141,7 @@ class _Builder:
     # ------------------------------------------------------------ materials, sections
     def material(self, mid: int) -> Material:
         if mid not in self._materials:
-            self._materials[mid] = self._material(self.deck.materials[mid])
+            self._materials[mid] = self._material(self.materials_by_id[mid])
         return self._materials[mid]
 
     def _material(self, m: Mat1) -> Material:
@@ -165,7 +170,7 @@ class _Builder:
 
     def section(self, pid: int) -> BeamSection:
         if pid not in self._sections:
-            self._sections[pid] = self._section(self.deck.properties[pid])
+            self._sections[pid] = self._section(self.properties[pid])
         return self._sections[pid]
 
     def _section(self, p: Card) -> BeamSection:
@@ -194,18 +199,17 @@ class _Builder:
 
     # ------------------------------------------------------------ model pieces
     def grids(self) -> None:
-        positions = self.deck.positions()
         for g in self.deck.of_type(Grid):
-            self.guard(g, lambda g=g: self.model.add_node(g.nid, positions[g.nid]))
+            self.guard(g, lambda g=g: self.model.add_node(g.nid, self.xyz[g.nid]))
             if g.ps:
                 self.model.add_spc(g.nid, g.ps)
 
     def beams(self) -> None:
-        xyz = self.deck.positions()
+        xyz = self.xyz
         for b in self.deck.of_type(Cbar) + self.deck.of_type(Cbeam):
             v = np.array(b.x) if b.x is not None else xyz[b.g0] - xyz[b.ga]
             sec = self.section(b.pid)
-            mat = self.material(self.deck.properties[b.pid].mid)
+            mat = self.material(self.properties[b.pid].mid)
             self.guard(b, lambda b=b, v=v, s=sec, m=mat: self.model.add_beam(b.ga, b.gb, s, m, v))
             if type(b) is Cbeam and self.mass == "lumped" and self.cbeam_torsion:
                 axis = xyz[b.gb] - xyz[b.ga]
@@ -217,7 +221,7 @@ class _Builder:
 
     def shells(self) -> None:
         for s in self.deck.of_type(Cquad4) + self.deck.of_type(Ctria3):
-            p = self.deck.properties[s.pid]
+            p = self.properties[s.pid]
             if p.mid1 is None or p.mid2 != p.mid1 or p.bending_ratio != 1.0 or p.nsm:
                 raise NastranError(
                     f"PSHELL {p.pid}: only MID2 = MID1, 12I/T**3 = 1 and NSM = 0 are supported "
@@ -235,7 +239,7 @@ class _Builder:
             )
 
     def masses(self) -> None:
-        xyz = self.deck.positions()
+        xyz = self.xyz
         w = self.wtmass
         for c in self.deck.of_type(Conm2):
             i11, i21, i22, i31, i32, i33 = c.inertia

@@ -99,9 +99,13 @@ def split_sections(lines: list[tuple[Source, str]]) -> Sections:
         raise NastranError(
             f"unsupported section {keys[begin]!r} (only BEGIN BULK)", lines[begin][0]
         )
-    if bulk_at is None:
-        return Sections((), (), tuple(lines))
     cend = next((i for i, k in enumerate(keys[:bulk_at]) if k == "CEND"), None)
+    if bulk_at is None:
+        if cend is not None:
+            raise NastranError(
+                "CEND but no BEGIN BULK: the bulk data section is missing", lines[cend][0]
+            )
+        return Sections((), (), tuple(lines))
     executive = tuple(lines[:cend]) if cend is not None else ()
     case = tuple(lines[(cend + 1 if cend is not None else 0) : bulk_at])
     return Sections(executive, case, tuple(lines[bulk_at + 1 :]))
