@@ -234,9 +234,13 @@ def test_marker_mismatch_and_tapered_beam():
 
 def test_skipped_cards_warn_and_output_params():
     text = GOOD_BEAM.replace("ENDDATA", "USET,U2,1,123\nPARAM,POST,-1\nENDDATA")
-    with pytest.warns(NastranWarning, match=r"line 9: USET skipped"):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
         deck = parse_deck(text)
-    assert any("PARAM POST ignored" in w for w in deck.warnings)
+    messages = [str(w.message) for w in caught if w.category is NastranWarning]
+    assert messages == list(deck.warnings)
+    assert any(m.startswith("line 9: USET skipped") for m in messages)
+    assert any(m.startswith("line 10: PARAM POST ignored") for m in messages)
 
 
 def test_spc_sets_and_autospc():
@@ -524,11 +528,11 @@ def test_torsion_and_axial_modes_match_nastran(beam_f06, beam_modes):
         _shear_free_modes(nastran, beam_modes, k)
 
 
-def planar_cantilever(deck, shear_factor: float | None) -> np.ndarray:
+def planar_cantilever(deck, shear_factor: float | None) -> tuple[np.ndarray, np.ndarray]:
     """Independent planar model of the reference beam: 2-node Timoshenko elements (shear
     factor k; None = Euler-Bernoulli), lumped translational mass rho A L / 2 per end, the CONM2
     mass and rotary inertia at the tip (NASTRAN's lumped mass; no rotary inertia of bending).
-    Returns the bending frequencies, Hz."""
+    Returns the bending frequencies (Hz) and shapes (rows v, rz of grids 2..11), ascending."""
     mat = deck.materials[2]
     r = deck.properties[1].dims[0]
     A, inertia = math.pi * r**2, math.pi * r**4 / 4
@@ -549,9 +553,10 @@ def planar_cantilever(deck, shear_factor: float | None) -> np.ndarray:
         M[2 * e + 2, 2 * e + 2] += mat.rho * A * L / 2
     M[-2, -2] += tip.mass
     M[-1, -1] += tip.inertia[2]  # I22 = I33 for this CONM2
-    lam = sla.eig(K[2:, 2:], M[2:, 2:], right=False)
-    lam = np.sort(np.real(lam[np.isfinite(lam)]))
-    return np.sqrt(lam) / (2 * np.pi)
+    lam, vectors = sla.eig(K[2:, 2:], M[2:, 2:])
+    finite = np.flatnonzero(np.isfinite(lam))
+    order = finite[np.argsort(np.real(lam[finite]))]
+    return np.sqrt(np.real(lam[order])) / (2 * np.pi), np.real(vectors[:, order])
 
 
 @needs_reference
@@ -561,12 +566,26 @@ def test_bending_difference_is_exactly_nastran_shear_flexibility(beam_deck, beam
     planar model reproduces NASTRAN's 4 bending frequencies with k = 0.9 and ours without shear.
     """
     nastran = np.unique(np.round(beam_f06.cycles[[0, 2, 6, 8]], 2))
-    timoshenko = planar_cantilever(beam_deck, 0.9)[:4]
+    timoshenko = planar_cantilever(beam_deck, 0.9)[0][:4]
     np.testing.assert_allclose(timoshenko, nastran, rtol=2e-6)
-    euler = planar_cantilever(beam_deck, None)[:4]
+    euler = planar_cantilever(beam_deck, None)[0][:4]
     ours = np.unique(np.round(beam_modes.frequencies_hz, 6))
     bending = [ours[np.argmin(np.abs(ours - f))] for f in euler]
     np.testing.assert_allclose(bending, euler, rtol=1e-9)
+
+
+@needs_reference
+def test_nastran_bending_pairs_span_the_timoshenko_shapes(beam_deck, beam_f06):
+    """The printed eigenvectors, to their 7 digits: each degenerate y/z bending pair of the f06
+    (any rotation within the pair) contains the independent Timoshenko model's x-y shape."""
+    _, shapes = planar_cantilever(beam_deck, 0.9)
+    modes = beam_f06.modes()
+    rows = [modes.row(g, d) for g in range(2, 12) for d in (1, 5)]  # T2, R3 like (v, rz)
+    for j, pair in enumerate(((0, 1), (2, 3), (6, 7), (8, 9))):
+        q = modes.shapes[np.ix_(rows, pair)]
+        p = shapes[:, j]
+        fit = q @ np.linalg.lstsq(q, p, rcond=None)[0]
+        assert np.linalg.norm(fit - p) <= 5e-7 * np.linalg.norm(p)
 
 
 @needs_reference
