@@ -1,27 +1,29 @@
 """Rational shaping filter of the RWA broadband spectrum, for state-space and time-domain use.
 
 The filter is driven by unit white noise (one-sided PSD 1 per Hz on every input, so its output PSD
-is ``H H^H``; Lyapunov intensity 1/2, see `blocks.spectra`). Per wheel, each of the three scalar
-spectra (radial force, axial force, radial torque; one axis) is realised as
+is ``H H^H``; Lyapunov intensity 1/2, see `blocks.spectra`). The broadband PSD of one harmonic is
+``K f^4`` on the band ``[h R_lo / 60, h R_hi / 60]`` (`broadband`); each harmonic is an independent
+process, so each is realised with its own noise input as
 
-    y = F(s) sum_k sqrt(c_k) B_k(s) w_k,    B_k = 2 z_k w_k s / (s^2 + 2 z_k w_k s + w_k^2),
+    y_i = sqrt(K_i) / (2 pi)^2  s^2  L_q(s; f_hi)  H_q(s; f_lo)  w_i,
 
-a bank of ``n_resonators`` band-pass resonators with independent noises (centres spread linearly
-over the band, bandwidths equal to their spacing, weights ``c_k >= 0`` by non-negative least
-squares) followed by a common ``F(s) = s^2 / (s + w_h)^2`` that keeps the f^4 fall-off of the
-wheel spectrum towards zero frequency (so the filter, like the data, puts almost no power in the
-attitude-control band). The bank is stable with all zeros at s = 0 (minimum phase in the wide
-sense); its PSD is positive by construction.
+with ``L_q`` and ``H_q`` Butterworth low- and high-pass filters of order ``q`` (``H_q`` only when
+``R_lo > 0``) at the band edges: the PSD is exact in shape, ``K f^4``, away from the edges, is half
+the level at each edge (as `broadband` defines it there) and rolls off as ``f^(4 - 2q)`` above the
+band. This is a closed-form approximation, not a numerical fit; the order ``q`` is the user's
+choice (``q >= 3`` so the filter is strictly proper). All zeros are at ``s = 0``; the filter is
+stable and minimum phase in the wide sense. Harmonics of one table add: ``y = sum_i y_i``.
 
 The radial quadrature pair: ``Fx = A1(s) y``, ``Fy = A2(s) y`` with two all-pass chains of
-``allpass_sections`` first-order sections each whose phase difference is fitted to -90 deg
-(``Fy`` lags ``Fx``, right-handed spin) over the band where the radial power lies; ``|A| = 1`` so
-the auto-spectra are untouched and ``S_FxFy = 1j exp(1j e(f)) S_FxFx`` with phase error ``e``.
-Radial torque uses the same pair. Each wheel has its own noises; outputs are mapped to the body
-frame at the RWA node by the mount transforms.
+``allpass_sections`` first-order sections each, whose phase difference is fitted to -90 deg
+(``Fy`` lags ``Fx``: right-handed spin) over the band where the radial power lies; ``|A| = 1`` so
+auto-spectra are untouched and ``S_FxFy = 1j exp(1j e(f)) S_FxFx`` with phase error ``e``. The
+pair makes the 2x1 radial factor non-minimum-phase, which changes no spectrum. Radial torque uses
+the same pair. Each wheel has its own noises; outputs are mapped to the body frame at the RWA node
+by the mount transforms.
 
-A low-order fit is rough: the spectrum rises as f^4 and has sharp band edges. `ShapingFilter.fit`
-reports the honest error: the relative error in output RMS on a reference modal plant.
+`ShapingFilter.reference_rms_error` reports the honest accuracy: the relative error in output RMS
+on a reference modal plant.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from dataclasses import dataclass, field
 import control
 import numpy as np
 import scipy.linalg
-from scipy.optimize import least_squares, nnls
+from scipy.optimize import least_squares
 
 from models.disturbances.assembly import WheelAssembly
 from models.disturbances.broadband import SpeedRange, table_psd
@@ -42,13 +44,13 @@ from models.disturbances.wheel import CHANNELS, HarmonicTable
 
 __all__ = [
     "DEFAULT_REFERENCE",
+    "HarmonicFilters",
     "QuadraturePair",
-    "ResonatorFit",
     "ShapingFilter",
     "ShapingOptions",
     "fit_quadrature_pair",
-    "fit_resonator_bank",
     "fit_shaping_filter",
+    "reference_rms_error",
 ]
 
 _SS = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
@@ -59,88 +61,89 @@ DEFAULT_REFERENCE = ModalPlant()
 
 @dataclass(frozen=True)
 class ShapingOptions:
-    """Choices of the shaping-filter fit.
+    """Choices of the shaping filter.
 
     Attributes
     ----------
-    n_resonators : int
-        Resonators per scalar spectrum (the order: each adds 2 states and 1 noise input); 40.
+    order : int
+        Butterworth order ``q`` of each band edge of each harmonic (>= 3); default 4. States per
+        wheel: ``q`` per harmonic (``2q`` if ``R_lo > 0``) plus ``4 allpass_sections``.
     allpass_sections : int
-        First-order sections in each all-pass chain of the quadrature pair; 5.
-    highpass_hz : float
-        Corner of the common ``s^2 / (s + w_h)^2`` factor, Hz; 20 (below the first band edge).
-    floor : float
-        Weighting of the least-squares fit: residuals divided by ``S + floor * max S`` (0:
-        relative error, large: absolute error); 1.
-    df_hz : float
-        Spacing of the fitting grid, Hz; 0.1.
+        First-order sections in each all-pass chain of the quadrature pair; default 5.
     """
 
-    n_resonators: int = 40
+    order: int = 4
     allpass_sections: int = 5
-    highpass_hz: float = 20.0
-    floor: float = 1.0
-    df_hz: float = 0.1
 
     def __post_init__(self) -> None:
-        for name in ("n_resonators", "allpass_sections"):
+        for name, least in (("order", 3), ("allpass_sections", 1)):
             v = getattr(self, name)
-            if not isinstance(v, int) or isinstance(v, bool) or v < 1:
+            if not isinstance(v, int) or isinstance(v, bool) or v < least:
                 raise DisturbanceError(
-                    f"ShapingOptions.{name} must be a positive integer, got {v!r}"
+                    f"ShapingOptions.{name} must be an integer >= {least}, got {v!r}"
                 )
-        for name in ("highpass_hz", "df_hz"):
-            if not getattr(self, name) > 0.0:
-                raise DisturbanceError(
-                    f"ShapingOptions.{name} must be > 0, got {getattr(self, name)}"
-                )
-        if not self.floor >= 0.0:
-            raise DisturbanceError(f"ShapingOptions.floor must be >= 0, got {self.floor}")
 
 
 @dataclass(frozen=True)
-class ResonatorFit:
-    """Resonator-bank fit of one scalar one-sided PSD.
+class HarmonicFilters:
+    """Butterworth-band realization of the broadband PSD of one harmonic table (one axis).
 
     Attributes
     ----------
-    centers_hz, damping, weights : ndarray
-        Resonator centres (Hz), damping ratios and PSD weights ``c_k`` (units^2/Hz).
-    highpass_hz : float
-        Corner of the common ``s^2 / (s + w_h)^2`` factor, Hz.
-    variance_error : float
-        Relative error of the total variance of the fitted PSD (integrated to 3x the band top).
+    table : HarmonicTable
+        The harmonics.
+    speeds : SpeedRange
+        Speed distribution.
+    order : int
+        Butterworth order of each band edge.
     """
 
-    centers_hz: np.ndarray
-    damping: np.ndarray
-    weights: np.ndarray
-    highpass_hz: float
-    variance_error: float
+    table: HarmonicTable
+    speeds: SpeedRange
+    order: int
+
+    def _bands(self) -> list[tuple[float, float, float]]:
+        """``(level K, f_lo, f_hi)`` per harmonic, PSD ``K f^4`` on the band."""
+        out = []
+        for h, C in zip(self.table.h, self.table.C, strict=True):
+            K = 60.0**5 * C**2 / (2.0 * h**5 * self.speeds.width_rpm)
+            out.append((K, h * self.speeds.lo_rpm / 60.0, h * self.speeds.hi_rpm / 60.0))
+        return out
 
     def psd(self, f_hz: np.ndarray) -> np.ndarray:
-        """Fitted one-sided PSD, shape of ``f_hz``."""
+        """PSD of the realization, one axis, shape of ``f_hz``."""
         f = np.asarray(f_hz, dtype=float)
-        return (
-            _bank_basis(f, self.centers_hz, self.damping)
-            @ self.weights
-            * _highpass2(f, self.highpass_hz)
-        )
+        total = np.zeros_like(f)
+        q2 = 2 * self.order
+        for K, lo, hi in self._bands():
+            shape = 1.0 / (1.0 + (f / hi) ** q2)
+            if lo > 0.0:
+                shape = shape * (f / lo) ** q2 / (1.0 + (f / lo) ** q2)
+            total += K * f**4 * shape
+        return total
 
     def realization(self) -> _SS:
-        """(A, B, C, D) from ``n_resonators`` unit white noises to the scalar signal."""
-        w = 2.0 * np.pi * self.centers_hz
-        n = w.size
-        A = np.zeros((2 * n, 2 * n))
-        B = np.zeros((2 * n, n))
-        C = np.zeros((1, 2 * n))
-        for k in range(n):
-            A[2 * k : 2 * k + 2, 2 * k : 2 * k + 2] = _biquad_a(w[k], self.damping[k])
-            B[2 * k + 1, k] = 1.0
-            C[0, 2 * k + 1] = 2.0 * self.damping[k] * w[k] * np.sqrt(self.weights[k])
-        wh = 2.0 * np.pi * self.highpass_hz
-        hp = (_biquad_a(wh, 1.0), np.array([[0.0], [1.0]]), np.array([[-wh, -2.0 * wh]]), np.eye(1))
-        return _series((A, B, C, np.zeros((1, n))), hp)
+        """(A, B, C, D) from one unit white noise per harmonic to the summed scalar signal."""
+        parts = [self._harmonic(K, lo, hi) for K, lo, hi in self._bands()]
+        A = scipy.linalg.block_diag(*[p[0] for p in parts])
+        B = scipy.linalg.block_diag(*[p[1] for p in parts])
+        C = np.hstack([p[2] for p in parts])
+        D = np.hstack([p[3] for p in parts])
+        return A, B, C, D
+
+    def _harmonic(self, K: float, lo: float, hi: float) -> _SS:
+        sections = []
+        if lo > 0.0:
+            sections += _butterworth(self.order, 2.0 * np.pi * lo, highpass=True)
+        w = 2.0 * np.pi * hi
+        low = _butterworth(self.order, w, highpass=False)
+        # s^2 L(s) = (s^2 / w^2) L(s): the first low-pass section w^2/den becomes s^2/den
+        low[0] = (low[0][0], low[0][1], (1.0, 0.0, 0.0))
+        sys: _SS = (np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.eye(1))
+        for section in sections + low:
+            sys = _series(sys, _section(*section))
+        gain = np.sqrt(K) * w**2 / (2.0 * np.pi) ** 2
+        return sys[0], sys[1], gain * sys[2], gain * sys[3]
 
 
 @dataclass(frozen=True)
@@ -169,40 +172,6 @@ class QuadraturePair:
     def realizations(self) -> tuple[_SS, _SS]:
         """(A, B, C, D) of the lead and lag chains (SISO)."""
         return _allpass_ss(self.poles_lead), _allpass_ss(self.poles_lag)
-
-
-def fit_resonator_bank(
-    psd_fn, band_hz: tuple[float, float], options: ShapingOptions = ShapingOptions()
-) -> ResonatorFit:
-    """Fit a resonator bank to a scalar one-sided PSD that is zero outside ``band_hz``.
-
-    Parameters
-    ----------
-    psd_fn : callable
-        ``psd_fn(f_hz) -> (n_f,)`` one-sided PSD.
-    band_hz : (float, float)
-        Lowest and highest frequency with power, Hz.
-    options : ShapingOptions
-        Order and weighting.
-    """
-    lo, hi = band_hz
-    if not 0.0 <= lo < hi:
-        raise DisturbanceError(f"band_hz must satisfy 0 <= lo < hi, got {band_hz}")
-    n = options.n_resonators
-    f = np.arange(1, int(np.ceil(1.5 * hi / options.df_hz)) + 1) * options.df_hz
-    p = np.asarray(psd_fn(f), dtype=float)
-    target = p / _highpass2(f, options.highpass_hz)
-    spacing = (hi - lo) / n
-    centers = lo + spacing * (np.arange(n) + 1.0)
-    damping = np.minimum(spacing / (2.0 * centers), 0.7)
-    basis = _bank_basis(f, centers, damping)
-    wt = 1.0 / (target + options.floor * target.max())
-    weights, _ = nnls(basis * wt[:, None], target * wt, maxiter=50 * n)
-    fit = ResonatorFit(centers, damping, weights, options.highpass_hz, 0.0)
-    f_all = np.arange(1, int(np.ceil(3.0 * hi / options.df_hz)) + 1) * options.df_hz
-    exact = np.trapezoid(psd_fn(f_all), f_all)
-    err = np.trapezoid(fit.psd(f_all), f_all) / exact - 1.0
-    return ResonatorFit(centers, damping, weights, options.highpass_hz, float(err))
 
 
 def fit_quadrature_pair(weight_fn, band_hz: tuple[float, float], sections: int) -> QuadraturePair:
@@ -244,8 +213,8 @@ class ShapingFilter:
     ----------
     statespace : control.StateSpace
         Unit-white-noise inputs (one-sided PSD 1 per Hz) to the six RWA channels (body frame).
-    fits : dict of str to ResonatorFit
-        Scalar fits of ``radial_force``, ``axial_force``, ``radial_torque``.
+    fits : dict of str to HarmonicFilters
+        Per-axis realizations of ``radial_force``, ``axial_force``, ``radial_torque``.
     pair : QuadraturePair
         All-pass pair of the radial channels.
     options : ShapingOptions
@@ -257,7 +226,7 @@ class ShapingFilter:
     """
 
     statespace: control.StateSpace
-    fits: dict[str, ResonatorFit]
+    fits: dict[str, HarmonicFilters]
     pair: QuadraturePair
     options: ShapingOptions
     reference_rms_error: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -298,7 +267,7 @@ def fit_shaping_filter(
     assembly : WheelAssembly
         Wheels, mounts and speed range.
     options : ShapingOptions
-        Order (``n_resonators``, ``allpass_sections``) and fit settings.
+        Butterworth order and all-pass sections.
     reference : ModalPlant or None
         Plant on which the relative RMS error is reported (None: skip).
     """
@@ -306,7 +275,7 @@ def fit_shaping_filter(
     fits = {}
     for name in ("radial_force", "axial_force", "radial_torque"):
         table = getattr(wheel, name)
-        fits[name] = fit_resonator_bank(_psd_of(table, speeds), _band(table, speeds), options)
+        fits[name] = HarmonicFilters(table, speeds, options.order)
     radial_band = (
         max(speeds.lo_rpm * 1.0 / 60.0, 0.02 * _band(wheel.radial_force, speeds)[1]),
         max(_band(wheel.radial_force, speeds)[1], _band(wheel.radial_torque, speeds)[1]),
@@ -353,7 +322,7 @@ def reference_rms_error(
 
 # ----- helpers ---------------------------------------------------------------------------------
 def _wheel_filter(
-    fits: dict[str, ResonatorFit], pair: QuadraturePair, spin: int, transform: np.ndarray
+    fits: dict[str, HarmonicFilters], pair: QuadraturePair, spin: int, transform: np.ndarray
 ) -> _SS:
     """One wheel: 3 banks -> (Fx, Fy) pair, Fz, (Tx, Ty) pair; mapped by ``transform``."""
     lead, lag = pair.realizations()
@@ -423,20 +392,30 @@ def _allpass_phase(f_hz: np.ndarray, poles: np.ndarray) -> np.ndarray:
     return -2.0 * np.sum(np.arctan(w / poles[None, :]), axis=1)
 
 
-def _bank_basis(f: np.ndarray, centers: np.ndarray, damping: np.ndarray) -> np.ndarray:
-    s = 2j * np.pi * f[:, None]
-    w = 2.0 * np.pi * centers[None, :]
-    z = damping[None, :]
-    return np.abs(2.0 * z * w * s / (s**2 + 2.0 * z * w * s + w**2)) ** 2
+def _butterworth(order: int, w: float, highpass: bool) -> list[tuple]:
+    """Sections ``(w, zeta, numerator)`` of a Butterworth filter at ``w`` rad/s (unit gain).
+
+    ``zeta`` is None for the first-order section of an odd order; numerators are
+    ``(n2, n1, n0)`` over ``s^2 + 2 zeta w s + w^2`` or ``(n1, n0)`` over ``s + w``.
+    """
+    sections = []
+    for k in range(order // 2):
+        zeta = np.sin(np.pi * (2 * k + 1) / (2 * order))
+        sections.append((w, zeta, (1.0, 0.0, 0.0) if highpass else (0.0, 0.0, w**2)))
+    if order % 2:
+        sections.append((w, None, (1.0, 0.0) if highpass else (0.0, w)))
+    return sections
 
 
-def _highpass2(f: np.ndarray, f_h: float) -> np.ndarray:
-    r = (np.asarray(f, dtype=float) / f_h) ** 2
-    return (r / (1.0 + r)) ** 2
-
-
-def _psd_of(table: HarmonicTable, speeds: SpeedRange):
-    return lambda f: table_psd(table, f, speeds)
+def _section(w: float, zeta: float | None, num: tuple[float, ...]) -> _SS:
+    """Well-scaled realization of one section (see `_butterworth`)."""
+    if zeta is None:
+        n1, n0 = num
+        r = np.sqrt(w)
+        return np.array([[-w]]), np.array([[r]]), np.array([[(n0 - n1 * w) / r]]), np.array([[n1]])
+    n2, n1, n0 = num
+    C = np.array([[(n0 - n2 * w**2) / w, n1 - n2 * 2.0 * zeta * w]])
+    return _biquad_a(w, zeta), np.array([[0.0], [1.0]]), C, np.array([[n2]])
 
 
 def _band(table: HarmonicTable, speeds: SpeedRange) -> tuple[float, float]:
