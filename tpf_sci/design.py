@@ -30,6 +30,10 @@ __all__ = [
 ]
 
 NOMINAL_BAYS = 40
+#: Largest accepted ``n_bays``, ``mesh_res``, ``n_wheels`` (sanity bounds, far above any study).
+MAX_BAYS = 1000
+MAX_MESH_RES = 100
+MAX_WHEELS = 100
 
 
 class DesignError(ValueError):
@@ -96,9 +100,13 @@ class DesignVector:
     acs_bandwidth_factor: float = 0.01
 
     def __post_init__(self) -> None:
+        if (
+            not isinstance(self.n_bays, int)
+            or isinstance(self.n_bays, bool)
+            or not 2 <= self.n_bays <= MAX_BAYS
+        ):
+            raise DesignError(f"n_bays must be an integer in [2, {MAX_BAYS}], got {self.n_bays!r}")
         _coerce_vectors(self)
-        if not isinstance(self.n_bays, int) or isinstance(self.n_bays, bool) or self.n_bays < 2:
-            raise DesignError(f"n_bays must be an integer >= 2, got {self.n_bays!r}")
         if self.n_bays % 2:
             raise DesignError(
                 f"n_bays must be even so the truss has a centre frame, got {self.n_bays}"
@@ -238,6 +246,9 @@ class ConstantsVector:
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
                 raise DesignError(f"{name} must be a positive integer, got {value!r}")
+        for name, bound in (("mesh_res", MAX_MESH_RES), ("n_wheels", MAX_WHEELS)):
+            if getattr(self, name) > bound:
+                raise DesignError(f"{name} must be <= {bound}, got {getattr(self, name)}")
         if self.n_apertures != 4:
             raise DesignError(
                 f"n_apertures must be 4 (the dual-Bracewell layout), got {self.n_apertures}"
@@ -295,12 +306,10 @@ def _coerce_vectors(design: DesignVector) -> None:
         value = getattr(design, name)
         if isinstance(value, int | float) and not isinstance(value, bool):
             n = design.n_bays if name == "element_radius" else design.n_bays + 1
-            object.__setattr__(design, name, uniform(value, n) if isinstance(n, int) else value)
+            object.__setattr__(design, name, uniform(_as_float(name, value), n))
         elif isinstance(value, list | tuple):
-            try:
-                object.__setattr__(design, name, tuple(float(v) for v in value))
-            except (TypeError, ValueError) as exc:
-                raise DesignError(f"{name} must hold numbers, got {value!r}") from exc
+            values = tuple(_as_float(f"{name}[{i}]", v) for i, v in enumerate(value))
+            object.__setattr__(design, name, values)
         else:
             raise DesignError(f"{name} must be a number or a sequence, got {value!r}")
 
@@ -318,8 +327,17 @@ def _check_vector(design: DesignVector, name: str, length: int) -> None:
         raise DesignError(f"{name} must be symmetric about the truss centre, got {values}")
 
 
+def _as_float(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise DesignError(f"{name} must be a number, got {value!r}")
+    try:
+        return float(value)
+    except OverflowError:
+        raise DesignError(f"{name} is too large (beyond the float range)") from None
+
+
 def _check_finite(name: str, value: Any) -> None:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+    if not math.isfinite(_as_float(name, value)):
         raise DesignError(f"{name} must be a finite number, got {value!r}")
 
 
@@ -335,9 +353,13 @@ def load_design(path: str | Path) -> tuple[DesignVector, ConstantsVector]:
     Fields not given keep their nominal values. Unknown tables or fields raise `DesignError`
     naming the key.
     """
+    if not isinstance(path, str | Path):
+        raise DesignError(f"design file path must be a str or Path, got {type(path).__name__}")
     try:
-        data = tomllib.loads(Path(path).read_text())
-    except tomllib.TOMLDecodeError as exc:
+        data = tomllib.loads(Path(path).read_bytes().decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise DesignError(f"{path}: not UTF-8 text (byte {exc.start})") from exc
+    except ValueError as exc:  # TOMLDecodeError, or an integer beyond Python's digit limit
         raise DesignError(f"{path}: malformed TOML: {exc}") from exc
     except OSError as exc:
         raise DesignError(f"{path}: cannot read: {exc.strerror}") from exc
