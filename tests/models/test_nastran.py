@@ -302,7 +302,7 @@ def representative_model() -> FEModel:
     the origin, rigid links, offset point masses with full inertia, partial SPCs."""
     m = FEModel()
     steel = Material(E=2.1e11, nu=0.29, rho=7850.0)
-    alu = Material(E=7.0e10, nu=0.33, rho=2700.0)
+    alu = Material(E=70_000_000_000, nu=0.33, rho=2700)  # integers must be written as reals
     sec = BeamSection(A=3.1e-4, Iy=2.3e-8, Iz=7.9e-8, J=4.4e-8)
     rod = BeamSection.rod(0.0125)
     x0 = np.array([-19.87654321987, 7.123456789, -3.3333333333333])
@@ -356,6 +356,19 @@ def test_round_trip_large_field(tmp_path, mass):
         np.linalg.norm(modes0.shapes, axis=0) * np.linalg.norm(modes1.shapes, axis=0)
     )
     np.testing.assert_allclose(mac, 1.0, atol=1e-9)
+
+
+def test_integer_properties_are_written_as_reals():
+    """NASTRAN rejects an integer in a real field (and so does our reader)."""
+    m = FEModel()
+    m.add_node(1, (0, 0, 0))
+    m.add_node(2, (1, 0, 0))
+    m.add_beam(1, 2, BeamSection(A=1, Iy=2, Iz=3, J=4), Material(E=7, nu=0, rho=2), (0, 1, 0))
+    m.add_spc(1, "123456")
+    for fmt in ("small", "large"):
+        back = deck_to_model(parse_deck(deck_text(m, 10.0, field_format=fmt))).model
+        assert back.beams[0].section == m.beams[0].section
+        assert back.beams[0].material == m.beams[0].material
 
 
 def test_round_trip_small_field_keeps_about_six_digits():

@@ -426,10 +426,11 @@ def model_to_cards(
     for key, pid in pids.items():
         if key[0] == "bar":
             sec = key[1]
-            cards.append(Pbar(pid, key[2], sec.A, sec.Iz, sec.Iy, sec.J))
+            reals = (float(sec.A), float(sec.Iz), float(sec.Iy), float(sec.J))  # ints would be
+            cards.append(Pbar(pid, key[2], *reals))  # written as NASTRAN integers
         else:
-            cards.append(Pshell(pid, key[2], key[1], key[2]))
-    cards += [Mat1(mid, m.E, None, m.nu, m.rho) for m, mid in mids.items()]
+            cards.append(Pshell(pid, key[2], float(key[1]), key[2]))
+    cards += [Mat1(mid, float(m.E), None, float(m.nu), float(m.rho)) for m, mid in mids.items()]
     by_components: dict[str, list[int]] = {}
     for nid, dofs in model.spcs.items():
         comps = "".join(str(d + 1) for d in sorted(dofs))
