@@ -124,7 +124,9 @@ class MirrorMesh:
         return int(np.argmin(np.linalg.norm(self.xy - np.asarray(xy), axis=1)))
 
 
-def mirror_mesh(diameter: float, res: int, roc: float, conic: float) -> MirrorMesh:
+def mirror_mesh(
+    diameter: float, res: int, roc: float, conic: float, name: str = "roc"
+) -> MirrorMesh:
     """Full-disc mesh with conic sag.
 
     Parameters
@@ -135,6 +137,8 @@ def mirror_mesh(diameter: float, res: int, roc: float, conic: float) -> MirrorMe
         Mesh resolution (``constants.mesh_res``).
     roc, conic : float
         Vertex radius of curvature (m) and conic constant of eq. 3.1, in the local frame.
+    name : str
+        Field name reported if the prescription is undefined over the aperture.
     """
     quadrant = quadrant_grid_points(diameter, res)
     quad_q, tria_q = _quadrant_elements(res)
@@ -162,7 +166,7 @@ def mirror_mesh(diameter: float, res: int, roc: float, conic: float) -> MirrorMe
     rim = rim[np.argsort(np.mod(np.arctan2(xy_arr[rim, 1], xy_arr[rim, 0]), 2.0 * np.pi))]
     return MirrorMesh(
         xy=xy_arr,
-        z=conic_sag(radius, roc, conic),
+        z=conic_sag(radius, roc, conic, name),
         quads=np.array(quads, dtype=int).reshape(-1, 4),
         trias=np.array(trias, dtype=int).reshape(-1, 3),
         rim=rim,

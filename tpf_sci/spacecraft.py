@@ -292,9 +292,11 @@ class _Builder:
 
     def add_collector(self, i: int, truss: TrussGeometry, points: dict[str, np.ndarray]) -> None:
         d, c = self.design, self.constants
-        primary = mirror_mesh(d.primary_diameter, c.mesh_res, d.primary_roc, d.primary_conic)
+        primary = mirror_mesh(
+            d.primary_diameter, c.mesh_res, d.primary_roc, d.primary_conic, "primary_roc"
+        )
         secondary = mirror_mesh(
-            d.secondary_diameter, c.mesh_res, d.secondary_roc, d.secondary_conic
+            d.secondary_diameter, c.mesh_res, d.secondary_roc, d.secondary_conic, "secondary_roc"
         )
         p_ids = self.add_mirror(primary, points[f"primary{i}"], +1.0, f"primary{i}")
         s_ids = self.add_mirror(secondary, points[f"secondary{i}"], -1.0, f"secondary{i}")

@@ -129,3 +129,16 @@ def test_inconsistent_shapes_are_rejected(tmp_path):
         np.savez(fh, **arrays)
     with pytest.raises(CacheError, match="critical_rows"):
         load_solution(path, sol.key)
+
+
+@pytest.mark.slow
+def test_nominal_full_solution_through_the_cache(tmp_path):
+    """The nominal model to 278 Hz (about a minute or more): cutoff respected, rows consistent."""
+    sol = fe_solution(DesignVector(), ConstantsVector(), directory=tmp_path)
+    f = sol.modes.frequencies_hz
+    assert f.size > 100 and f[-1] <= 278.0 and np.all(np.diff(f) >= 0)
+    assert f[6] == pytest.approx(1.2121, rel=0.10)
+    for name, nid in sol.critical_nodes.items():
+        assert np.array_equal(sol.rows(name), sol.modes.at(nid))
+    again = fe_solution(DesignVector(), ConstantsVector(), directory=tmp_path)
+    assert np.array_equal(again.modes.shapes, sol.modes.shapes)

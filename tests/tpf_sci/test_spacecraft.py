@@ -214,3 +214,9 @@ def test_plots_draw_every_element(nominal_spacecraft, nominal_modes):
     assert sum(len(col.get_paths()) for col in ax2.collections) == len(mesh.quads) + len(mesh.trias)
     fig3 = plot_mode_shape(sc, nominal_modes, 6)
     assert "1st bending about y-axis" in fig3.axes[0].get_title()
+
+
+def test_undefined_prescription_names_the_field():
+    sphere = DesignVector(primary_roc=1.0, primary_conic=0.0)  # no sphere of R = 1 spans 3.5 m
+    with pytest.raises(DesignError, match="primary_roc"):
+        build_spacecraft(sphere, ConstantsVector())
