@@ -400,7 +400,10 @@ RIGID_BODY_HZ = 1e-3
 MIRROR_LOCAL_FRACTION = 0.5
 #: Fraction above which a global mode's description adds the dominant mirror motion.
 MIRROR_MOTION_FRACTION = 0.05
+#: Fraction of the section energy above which a global mode's second type is named too.
+COUPLING_FRACTION = 0.25
 _GLOBAL_TYPES = ("bending about y-axis", "bending about z-axis", "torsion mode", "axial mode")
+_COUPLED_NAMES = ("bending about y", "bending about z", "torsion", "axial motion")
 _RIGID_MOTIONS = ("lateral x", "lateral y", "piston", "tilt about x", "tilt about y", "clocking")
 _AXES = np.eye(3)
 
@@ -428,8 +431,10 @@ def describe_mode(spacecraft: Spacecraft, modes: object, k: int) -> str:
     translation, z rotation), torsion (x rotation) and axial (x translation); the largest
     energy names the mode. Its order is its rank among the flexible modes of the same kind
     (so "2nd bending about z-axis" is the second mode classified so). Torsion modes also list
-    which apertures twist in phase; a global mode with more than `MIRROR_MOTION_FRACTION`
-    relative collector energy adds "with <part> <motion>".
+    which apertures twist in phase; a second type holding more than `COUPLING_FRACTION` of the
+    section energy adds ", coupled with <type>" (torsion about the truss axis tilts the mirrors
+    about x: the thesis's "with mirror tilt"); a global mode with more than
+    `MIRROR_MOTION_FRACTION` relative collector energy adds " with <part> <motion>".
 
     Parameters
     ----------
@@ -533,9 +538,12 @@ class _Context:
         rel_total = sum(e for parts in relative.values() for e, _ in parts.values())
         if rel_total > MIRROR_LOCAL_FRACTION * total:
             return _ModeClass("mirror-local", _describe_local(relative), "")
-        kind = _GLOBAL_TYPES[int(np.argmax(energy))]
+        order = np.argsort(energy)[::-1]
+        kind = _GLOBAL_TYPES[order[0]]
         detail = ". " + _phase_groups(np.array(twist_at)) if kind == "torsion mode" else ""
         suffix = ""
+        if energy[order[1]] > COUPLING_FRACTION * energy.sum():
+            suffix += f", coupled with {_COUPLED_NAMES[order[1]]}"
         if rel_total > MIRROR_MOTION_FRACTION * total:
             i = max(relative, key=lambda a: sum(e for e, _ in relative[a].values()))
             part = max(relative[i], key=lambda p: relative[i][p][0])
