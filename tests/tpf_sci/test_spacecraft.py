@@ -45,7 +45,7 @@ def test_first_flexible_modes_vs_table_7_1(nominal_spacecraft, nominal_modes):
     table = mode_table(nominal_spacecraft, nominal_modes, range(6, 12))
     assert [row[0] for row in table] == [7, 8, 9, 10, 11, 12]
     assert [row[2] for row in table[:2]] == ["1st bending about y-axis", "1st bending about z-axis"]
-    torsion = [row for row in table if "torsion" in row[2]]
+    torsion = [row for row in table if "torsion mode" in row[2]]
     assert torsion and torsion[0][2].startswith("1st torsion mode")
 
 
