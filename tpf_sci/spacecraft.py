@@ -17,12 +17,18 @@ facing +z; the secondary mesh with its vertex at ``secondary{i}``, facing -z. Mi
 ``constants.mirror_thickness``. Mount and strut material: ``E = support_modulus * stiffening``,
 ``support_poisson``, ``support_density``. The hexapod: three mirror points at radius
 ``mount_radius_fraction * D1 / 2`` and polar angles 90, 210 and 330 deg (the nearest primary mesh
-nodes), and the four truss top-face nodes nearest the primary vertex (two frames, x_a < x_b, at
+nodes), and the four truss top-face nodes nearest the primary vertex (ties toward the truss
+centre; two frames, x_a < x_b, at
 -y and +y: A = (x_a, -y), B = (x_a, +y), C = (x_b, +y), D = (x_b, -y)). Struts: P(90) to B and C,
-P(210) to A and B, P(330) to C and D: three bipods, six struts, every rigid-body motion of the
-mirror singly constrained (kinematic). Each strut is one beam on the mirror mid-surface node (no
-offsets). Secondary: four struts from the primary rim nodes at 0, 90, 180, 270 deg to the
-secondary rim nodes at the same angles.
+P(210) to A and B, P(330) to C and D: three bipods, six struts whose lines are independent, so
+as pin-jointed rods they would constrain each rigid-body motion of the mirror once (kinematic).
+Each strut is one beam (like the thesis's CBARs, so the mount also has some bending stiffness)
+between mesh nodes on the mirror mid-surface and the truss (no offsets). Secondary: four struts
+from the primary rim nodes at 0, 90, 180, 270 deg to the secondary rim nodes at the same angles.
+
+Node ids are 1, 2, ... in build order: the truss (``4 j + c + 1`` for corner c of frame j), the
+RWA, bus and combiner, then per aperture the primary mesh, the secondary mesh and any inner strut
+nodes. Element ids are those returned by the FE model.
 """
 
 from __future__ import annotations

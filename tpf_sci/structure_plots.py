@@ -32,7 +32,7 @@ def plot_model(spacecraft: Spacecraft, ax: Axes | None = None) -> Figure:
 
 
 def plot_mirror_mesh(mesh: MirrorMesh, ax: Axes | None = None, title: str = "") -> Figure:
-    """Mirror mesh in its local x-y plane: quads, trias and node numbers of the rim."""
+    """Mirror mesh in its local x-y plane: quads (white), trias (grey), nodes and the vertex."""
     if ax is None:
         ax = Figure(figsize=(5, 5)).add_subplot()
     ax.add_collection(PolyCollection(mesh.xy[mesh.quads], facecolor="none", edgecolor="k", lw=0.8))
