@@ -1,0 +1,108 @@
+"""Eigen solution properties and modal helpers against direct solution of the FE equations."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from fe_helpers import ALU, beam_line
+
+from models.structure import BeamSection, FEError, FEModel, assemble, reduce, solve_modes
+from models.structure.modal import (
+    dof_labels,
+    expand_points,
+    modal_damping,
+    modal_response,
+    mode_rows,
+)
+
+
+def _frame() -> FEModel:
+    """A small free 3D frame with a point mass and a rigid link (about 900 reduced DOF)."""
+    model = FEModel()
+    sec = BeamSection.rod(0.01)
+    n = 0
+    for i in range(13):
+        for y, z in ((0, 0), (1, 0), (0, 1), (1, 1)):
+            model.add_node(n, (float(i), float(y), float(z)))
+            n += 1
+    for i in range(13):
+        a = 4 * i
+        for p, q in ((0, 1), (1, 3), (3, 2), (2, 0), (0, 3)):
+            model.add_beam(a + p, a + q, sec, ALU, (1.0, 0.1, 0.2))
+        if i < 12:
+            for p in range(4):
+                model.add_beam(a + p, a + p + 4, sec, ALU, (0.1, 1.0, 0.3))
+            model.add_beam(a, a + 5, sec, ALU, (0.0, 0.2, 1.0))
+    model.add_node(1000, (6.0, 0.5, 2.0))
+    model.add_rigid(26, [1000])
+    model.add_mass(1000, 20.0, np.diag([1.0, 2.0, 3.0]))
+    return model
+
+
+def test_sparse_and_dense_solvers_agree():
+    model = _frame()
+    dense = solve_modes(model, 150.0, solver="dense")
+    sparse = solve_modes(model, 150.0, solver="sparse")
+    assert dense.n_modes == sparse.n_modes > 30
+    np.testing.assert_allclose(sparse.frequencies_hz, dense.frequencies_hz, rtol=1e-10)
+    K, M = assemble(model)
+    for modes in (dense, sparse):
+        phi = modes.shapes
+        np.testing.assert_allclose(phi.T @ M @ phi, np.eye(modes.n_modes), atol=1e-9)
+        kk = phi[:, 6:].T @ K @ phi[:, 6:]
+        np.testing.assert_allclose(kk, np.diag(modes.omega[6:] ** 2), atol=1e-6 * kk.max())
+    flex = slice(6, None)
+    overlap = np.abs(np.sum(dense.shapes[:, flex] * (M @ sparse.shapes[:, flex]), axis=0))
+    simple = np.r_[True, np.diff(dense.frequencies_hz[flex]) > 1e-6 * 150][: overlap.size]
+    simple &= np.r_[np.diff(dense.frequencies_hz[flex]) > 1e-6 * 150, True]
+    np.testing.assert_allclose(overlap[simple], 1.0, atol=1e-8)
+
+
+def test_cutoff_and_constrained_dofs_zero():
+    model = beam_line(10, 2.0)
+    model.add_spc(1, "123456")
+    full = solve_modes(model, 5000.0, n_rigid=0)
+    cut = solve_modes(model, 1000.0, n_rigid=0)
+    assert cut.frequencies_hz.max() <= 1000.0 < full.frequencies_hz[cut.n_modes]
+    np.testing.assert_allclose(cut.frequencies_hz, full.frequencies_hz[: cut.n_modes])
+    assert np.all(cut.at(1) == 0.0)
+    with pytest.raises(ValueError):
+        cut.frequencies_hz[0] = 1.0  # read-only
+
+
+def test_points_and_labels():
+    assert expand_points([(3, "31"), (4, 5)]) == [(3, 0), (3, 2), (4, 5)]
+    assert dof_labels([(3, "31"), (4, 5)]) == ("3.x", "3.z", "4.rz")
+    with pytest.raises(FEError, match="node 4"):
+        expand_points([(4, 6)])
+    modes = solve_modes(beam_line(3, 1.0), 1e4)
+    with pytest.raises(FEError, match="node 99"):
+        mode_rows(modes, [(99, 0)])
+    with pytest.raises(FEError, match="damping"):
+        modal_damping(modes, [0.01, 0.02])
+
+
+def test_modal_response_equals_direct_solution():
+    """All modes of a cantilever (consistent mass is positive definite): the modal sum equals
+    (K - w^2 M + i w C)^-1 with the same modal damping C, solved directly."""
+    model = beam_line(6, 1.5)
+    model.add_spc(1, "123456")
+    modes = solve_modes(model, 1e9, n_rigid=0)
+    K, M = assemble(model)
+    Kr, Mr, T, retained = reduce(model, K, M)
+    assert modes.n_modes == Kr.shape[0]
+    zeta = modal_damping(modes, np.linspace(0.001, 0.05, modes.n_modes))
+    inputs, outputs = [(7, "23"), (4, 4)], [(7, "123456"), (3, 1)]
+    phi_in, phi_out = mode_rows(modes, inputs), mode_rows(modes, outputs)
+    f = np.array([0.5, 3.0, 17.3, 120.0, 900.0])
+    H = modal_response(modes.omega, zeta, phi_out, phi_in, f)
+    V = modes.shapes[retained]  # T is the identity on the retained DOF
+    Mv = Mr @ V
+    C = Mv @ np.diag(2 * zeta * modes.omega) @ Mv.T
+    rows_in = [model.dof_index(n, d) for n, d in expand_points(inputs)]
+    rows_out = [model.dof_index(n, d) for n, d in expand_points(outputs)]
+    Tin, Tout = T.toarray()[rows_in], T.toarray()[rows_out]
+    for i, fi in enumerate(f):
+        w = 2 * np.pi * fi
+        direct = Tout @ np.linalg.solve(Kr.toarray() - w**2 * Mr.toarray() + 1j * w * C, Tin.T)
+        np.testing.assert_allclose(H[i], direct, rtol=1e-9, atol=1e-12 * np.abs(direct).max())
