@@ -20,9 +20,9 @@ from tpf_sci.fe_cache import (
 )
 from tpf_sci.spacecraft import StructureOptions
 
-# a small model (4 bays, res 2, modes to 30 Hz) keeps every solve well under a second
+# a small model (4 bays, res 2, modes to 8 Hz) keeps every solve to about a second
 DESIGN = DesignVector(n_bays=4, element_radius=0.01016, frame_width=1.0, frame_height=1.0)
-CONSTANTS = ConstantsVector(mesh_res=2, f_max_hz=30.0)
+CONSTANTS = ConstantsVector(mesh_res=2, f_max_hz=8.0)
 
 
 @pytest.fixture
@@ -81,7 +81,7 @@ def test_round_trip_is_exact(tmp_path, counted):
 def test_solution_content():
     sol = solve_spacecraft(DESIGN, CONSTANTS)
     f = sol.modes.frequencies_hz
-    assert np.all(f[:6] == 0.0) and 0 < f[6] and f[-1] <= 30.0
+    assert np.all(f[:6] == 0.0) and 0 < f[6] and f[-1] <= 8.0
     assert sol.critical_rows.shape == (11, 6, f.size)
     with pytest.raises(KeyError, match="nowhere"):
         sol.rows("nowhere")
@@ -109,7 +109,7 @@ def test_garbage_and_wrong_key_are_rebuilt(tmp_path, counted):
     fe_solution(DESIGN, CONSTANTS, directory=tmp_path)
     assert len(counted) == 1
     # a valid file stored under this name but for another key is stale
-    other = solve_spacecraft(DESIGN, CONSTANTS.replace(f_max_hz=20.0))
+    other = solve_spacecraft(DESIGN, CONSTANTS.replace(f_max_hz=6.0))
     save_solution(path, other)
     with pytest.raises(CacheError, match="key"):
         load_solution(path, key)
