@@ -93,16 +93,24 @@ class _Plan:
     diagram: Diagram
     steps: list[_Step]
     incoming: dict[str, list[Connection]]
+    graph: nx.DiGraph
     exported: dict[str, list[tuple[int, str]]] = field(default_factory=dict)
 
 
-def compile_diagram(diagram: Diagram) -> _Plan:
-    """Validate a diagram and plan its composition (order, torn signals)."""
+def compile_diagram(diagram: Diagram, cut: Iterable[str] = ()) -> _Plan:
+    """Validate a diagram and plan its composition (order, torn signals).
+
+    ``cut`` names blocks whose outputs will be replaced by injections (`compose`): connections
+    into them are dropped from the plan, which opens the loops through them.
+    """
     diagram.validate()
+    cut = set(cut)
     graph = nx.DiGraph()
     graph.add_nodes_from(diagram.block_names)
     incoming: dict[str, list[Connection]] = {n: [] for n in diagram.block_names}
     for c in diagram.connections:
+        if c.dst_block in cut:
+            continue
         graph.add_edge(c.src_block, c.dst_block)
         incoming[c.dst_block].append(c)
     exported: dict[str, list[tuple[int, str]]] = {n: [] for n in diagram.block_names}
@@ -116,13 +124,17 @@ def compile_diagram(diagram: Diagram) -> _Plan:
         if len(members) == 1 and not graph.has_edge(members[0], members[0]):
             steps.append(_Step(tuple(members)))
         else:
-            steps.append(_tear(diagram, set(members)))
-    return _Plan(diagram, steps, incoming, exported)
+            steps.append(_tear(diagram, set(members), cut))
+    return _Plan(diagram, steps, incoming, graph, exported)
 
 
-def _tear(diagram: Diagram, members: set[str]) -> _Step:
+def _tear(diagram: Diagram, members: set[str], cut: set[str]) -> _Step:
     """Tear a strongly connected component with the fewest signals (exhaustive when small)."""
-    edges = [c for c in diagram.connections if c.src_block in members and c.dst_block in members]
+    edges = [
+        c
+        for c in diagram.connections
+        if c.src_block in members and c.dst_block in members and c.dst_block not in cut
+    ]
 
     def signals(cut: Iterable[Connection]) -> set[tuple[str, int]]:
         return {
@@ -163,28 +175,29 @@ def _tear(diagram: Diagram, members: set[str]) -> _Step:
 
 
 # ----- block evaluation ---------------------------------------------------------------------
+# Carried responses are stored signal-major, ``(n_signals, n_freq, n_cols)``, so that real
+# matrices (gains, mode shapes) apply as one real GEMM on a view, with no copies.
 def _apply_block(block: Block, f: np.ndarray, U: np.ndarray, cache: dict) -> np.ndarray:
-    """``H_block(f) @ U`` for ``U (n_freq, n_in, n_cols)``, through the cheapest form."""
+    """``H_block(f) U`` for ``U (n_in, n_freq, n_cols)``, through the cheapest form."""
     if isinstance(block, ChannelFilter) and type(block)._response is ChannelFilter._response:
         h = _cached(cache, (block.name, "scalar"), lambda: block.scalar_response(f))
-        return h[:, None, None] * U
+        return h[None, :, None] * U
     if isinstance(block, GainBlock) and type(block)._response is GainBlock._response:
         return real_left(block.matrix, U)
     if is_modal(block):
         g, C, B = _cached(cache, (block.name, "modal"), lambda: modal_terms(block, f))
         BU = real_left(B, U)
-        BU *= g[:, :, None]
+        BU *= g.T[:, :, None]
         return real_left(C, BU)
     H = _cached(cache, (block.name, "dense"), lambda: block.response(f))
-    return H @ U
+    return np.ascontiguousarray(np.swapaxes(H @ np.swapaxes(U, 0, 1), 0, 1))
 
 
 def real_left(C: np.ndarray, Z: np.ndarray) -> np.ndarray:
-    """``C @ Z`` for real ``C (n, m)`` and complex ``Z (nf, m, k)`` as one real GEMM."""
-    nf, m, k = Z.shape
-    zr = np.ascontiguousarray(np.moveaxis(Z, 1, 0)).view(float).reshape(m, nf * k * 2)
-    out = (C @ zr).reshape(C.shape[0], nf, k * 2)
-    return np.moveaxis(out.view(complex), 0, 1)
+    """``C Z`` over the first axis, real ``C (n, m)``, complex contiguous ``Z (m, ...)``."""
+    Z = np.ascontiguousarray(Z)
+    out = C @ Z.view(float).reshape(Z.shape[0], -1)
+    return out.view(complex).reshape(C.shape[0], *Z.shape[1:])
 
 
 def real_right(Z: np.ndarray, C: np.ndarray) -> np.ndarray:
@@ -236,7 +249,7 @@ def compose(
     outputs : ``(block, output index)`` of the signals wanted
     record_inputs : blocks whose input response ``U_b (nf, n_in_b, n_cols)`` is also returned
     cut : blocks whose outputs are *replaced* by their ``"output"`` columns (the block's own
-        response is not applied; its inputs are still recorded)
+        response is not applied); the plan must have been compiled with the same ``cut``
     cache : per-chunk cache of block responses, shared between calls on the same ``f``
 
     Returns
@@ -265,13 +278,13 @@ def compose(
         local: dict[str, np.ndarray] = {}
         for name in step.order:
             block = d.block(name)
-            U = np.zeros((nf, block.n_inputs, width), dtype=complex)
+            U = np.zeros((block.n_inputs, nf, width), dtype=complex)
             for c in plan.incoming[name]:
                 off_in = block.input_offset(c.dst_port)
                 off_out = d.block(c.src_block).output_offset(c.src_port)
                 if c in step.torn:
                     for i, j in c.pairs:
-                        U[:, off_in + j, torn_index[(c.src_block, off_out + i)]] = 1.0
+                        U[off_in + j, :, torn_index[(c.src_block, off_out + i)]] = 1.0
                     continue
                 src = local.get(c.src_block)
                 if src is None:
@@ -279,17 +292,17 @@ def compose(
                 if src is None:
                     continue
                 for i, j in c.pairs:
-                    U[:, off_in + j, : src.shape[2]] = src[:, off_out + i]
+                    U[off_in + j, :, : src.shape[2]] = src[off_out + i]
             for j, k in u_cols.get(name, ()):
-                U[:, j, k] += 1.0
+                U[j, :, k] += 1.0
             if name in record:
                 U_rec[name] = U
             if block.is_source or name in cut or block.n_inputs == 0:
-                out = np.zeros((nf, block.n_outputs, width), dtype=complex)
+                out = np.zeros((block.n_outputs, nf, width), dtype=complex)
             else:
                 out = _apply_block(block, f, U, cache)
             for i, k in y_cols.get(name, ()):
-                out[:, i, k] += 1.0
+                out[i, :, k] += 1.0
             local[name] = out
         if n_t:
             _close_loop(step, local, ncol, U_rec)
@@ -297,26 +310,34 @@ def compose(
     result = np.zeros((nf, len(outputs), ncol), dtype=complex)
     for r, (b, i) in enumerate(outputs):
         if b in Y:
-            result[:, r] = Y[b][:, i, :ncol]
-    return result, {k: v[:, :, :ncol] for k, v in U_rec.items()}
+            result[:, r] = Y[b][i, :, :ncol]
+    recorded = {
+        k: np.ascontiguousarray(np.swapaxes(v[:, :, :ncol], 0, 1)) for k, v in U_rec.items()
+    }
+    return result, recorded
 
 
 def _close_loop(step: _Step, local: dict[str, np.ndarray], ncol: int, U_rec: dict) -> None:
     """Solve ``(I - L) v = G`` for the torn signals and substitute into the component."""
-    rows = np.stack([local[b][:, i] for b, i in step.torn_signals], axis=1)
+    rows = np.stack([local[b][i] for b, i in step.torn_signals], axis=1)  # (nf, n_t, width)
     G, L = rows[:, :, :ncol], rows[:, :, ncol:]
-    eye = np.eye(L.shape[1])
-    V = np.linalg.solve(eye - L, G)
-    for name in step.order:
-        arr = local[name]
-        local[name] = arr[:, :, :ncol] + arr[:, :, ncol:] @ V
-        if name in U_rec:
-            u = U_rec[name]
-            U_rec[name] = u[:, :, :ncol] + u[:, :, ncol:] @ V
+    V = np.linalg.solve(np.eye(L.shape[1]) - L, G)  # (nf, n_t, ncol)
+    for store in (local, U_rec):
+        for name in step.order:
+            if name in store:
+                store[name] = _substitute(store[name], V, ncol)
+
+
+def _substitute(arr: np.ndarray, V: np.ndarray, ncol: int) -> np.ndarray:
+    """``arr[..., :ncol] + arr[..., ncol:] V`` for ``arr (n, nf, ncol + n_t)``."""
+    out = arr[:, :, :ncol].copy()
+    for m in range(V.shape[1]):
+        out += arr[:, :, ncol + m, None] * V[None, :, m, :]
+    return out
 
 
 def _needed_blocks(plan: _Plan, targets: set[str]) -> set[str]:
-    graph = plan.diagram.graph
+    graph = plan.graph
     needed = set(targets)
     for t in targets:
         needed |= nx.ancestors(graph, t)

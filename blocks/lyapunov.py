@@ -31,8 +31,11 @@ POLE_TOLERANCE = 1e-9
 """Poles with ``|Re p| <= POLE_TOLERANCE * max(1, max |p|)`` are marginal, above are unstable."""
 
 
-def assemble(diagram: Diagram) -> tuple[np.ndarray, ...]:
+def assemble(diagram: Diagram, sources: bool = True) -> tuple[np.ndarray, ...]:
     """``(A, B, C, D)`` of the diagram, inputs and outputs ordered as in `Diagram.to_statespace`.
+
+    With ``sources=False`` the sources' shaping filters are left out (their outputs are held at
+    zero and they add no inputs), which is enough for the poles of the rest.
 
     Raises
     ------
@@ -40,33 +43,36 @@ def assemble(diagram: Diagram) -> tuple[np.ndarray, ...]:
         If a block has no realization.
     """
     diagram.validate()
-    lacking = [b.name for b in diagram.blocks if not b.has_statespace]
+    lacking = [
+        b.name for b in diagram.blocks if not b.has_statespace and (sources or not b.is_source)
+    ]
     if lacking:
         raise PerformanceError(f"{diagram.name}: blocks {lacking} have no state-space realization")
-    mats = [b.statespace() for b in diagram.blocks]
-    A = scipy.linalg.block_diag(*[m.A for m in mats])
+    mats = [_matrices(b, sources) for b in diagram.blocks]
+    A = scipy.linalg.block_diag(*[m[0] for m in mats])
     y_off, u_off, n_y, n_u = {}, {}, 0, 0
     for b in diagram.blocks:
         y_off[b.name], n_y = n_y, n_y + b.n_outputs
         if not b.is_source:
             u_off[b.name], n_u = n_u, n_u + b.n_inputs
     n_w = sum(len(e.names) for e in diagram.exported_inputs)
-    n_n = sum(m.ninputs for b, m in zip(diagram.blocks, mats, strict=True) if b.is_source)
+    n_n = sum(m[1].shape[1] for b, m in zip(diagram.blocks, mats, strict=True) if b.is_source)
     nx_tot = A.shape[0]
     B_u, C, D_u = np.zeros((nx_tot, n_u)), np.zeros((n_y, nx_tot)), np.zeros((n_y, n_u))
     B_n, D_n = np.zeros((nx_tot, n_n)), np.zeros((n_y, n_n))
     xo, no = 0, 0
-    for b, m in zip(diagram.blocks, mats, strict=True):
-        xs, ys = slice(xo, xo + m.nstates), slice(y_off[b.name], y_off[b.name] + b.n_outputs)
-        C[ys, xs] = m.C
+    for b, (Ab, Bb, Cb, Db) in zip(diagram.blocks, mats, strict=True):
+        n_x = Ab.shape[0]
+        xs, ys = slice(xo, xo + n_x), slice(y_off[b.name], y_off[b.name] + b.n_outputs)
+        C[ys, xs] = Cb
         if b.is_source:
-            ns = slice(no, no + m.ninputs)
-            B_n[xs, ns], D_n[ys, ns] = m.B, m.D
-            no += m.ninputs
+            ns = slice(no, no + Bb.shape[1])
+            B_n[xs, ns], D_n[ys, ns] = Bb, Db
+            no += Bb.shape[1]
         else:
             us = slice(u_off[b.name], u_off[b.name] + b.n_inputs)
-            B_u[xs, us], D_u[ys, us] = m.B, m.D
-        xo += m.nstates
+            B_u[xs, us], D_u[ys, us] = Bb, Db
+        xo += n_x
     P, E = np.zeros((n_u, n_y)), np.zeros((n_u, n_w))
     for c in diagram.connections:
         src, dst = diagram.block(c.src_block), diagram.block(c.dst_block)
@@ -96,9 +102,21 @@ def assemble(diagram: Diagram) -> tuple[np.ndarray, ...]:
     return A_cl, B_cl, C_cl, D_cl
 
 
+def _matrices(block, sources: bool) -> tuple[np.ndarray, ...]:
+    if block.is_source and not sources:
+        return (
+            np.zeros((0, 0)),
+            np.zeros((0, 0)),
+            np.zeros((block.n_outputs, 0)),
+            np.zeros((block.n_outputs, 0)),
+        )
+    m = block.statespace()
+    return tuple(np.asarray(x, float) for x in (m.A, m.B, m.C, m.D))
+
+
 def diagram_poles(diagram: Diagram) -> np.ndarray:
-    """Poles of the interconnected diagram (rad/s), from `assemble`."""
-    A = assemble(diagram)[0]
+    """Poles of the interconnected diagram without its sources (rad/s), from `assemble`."""
+    A = assemble(diagram, sources=False)[0]
     return np.linalg.eigvals(A) if A.size else np.zeros(0, complex)
 
 

@@ -323,6 +323,7 @@ def analyze(
     mode_var = None
     if plant is not None:
         mode_var = np.zeros((ny, plant.modal_terms(f[:1])[0].shape[1]))
+        cut_plan = compile_diagram(diagram, cut=[plant.name])
     width = len(columns) + (plant.n_outputs if plant is not None else 0)
     for sl in chunks(f.size, chunk_size(plan, width, memory_bytes)):
         cache: dict = {}
@@ -332,7 +333,7 @@ def analyze(
         Ts = T[sl, :, : len(stoch_cols)]
         psd[sl] = output_psd(Ts, S_list, slices)
         if plant is not None:
-            density = _mode_density(plan, plant, f[sl], outs, Ts, S_list, slices, U, cache)
+            density = _mode_density(cut_plan, plant, f[sl], outs, Ts, S_list, slices, U, cache)
             mode_var += np.tensordot(weights[sl], density, axes=(0, 0))
     diag = np.einsum("fii->fi", psd).real
     variance = weights @ diag
@@ -378,9 +379,9 @@ def _mode_density(plan, plant, f, outs, Ts, S_list, slices, U, cache) -> np.ndar
         axis=1,
     )  # S H^H, (nf, n_stoch, ny)
     V = U[plant.name][:, :, : W.shape[1]] @ W  # (nf, n_in, ny)
-    a = real_left(B, V)
-    q = real_right(Q, C)
-    return (q * g[:, None, :] * np.swapaxes(a, 1, 2)).real
+    a = real_left(B, np.swapaxes(V, 0, 1))  # (n_modes, nf, ny)
+    q = real_right(Q, C)  # (nf, ny, n_modes)
+    return (q * g[:, None, :] * np.moveaxis(a, 0, 2)).real
 
 
 def _tail_variance(groups, f: np.ndarray, diag: np.ndarray) -> np.ndarray:

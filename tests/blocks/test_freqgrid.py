@@ -1,0 +1,94 @@
+"""Frequency grids: spacing from the model's damping, limits, breakpoints, analytic integrals."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from _synthetic import SyntheticModalPlant, flexible_loop
+
+from blocks import Diagram, GainBlock, Port, SourceBlock, WhiteSpectrum
+from blocks.freqgrid import BREAKPOINT_GAP, FrequencyGrid, frequency_grid, model_poles
+from blocks.frequency import PerformanceError
+from blocks.performance import analyze
+
+X = Port("x", ("a",))
+
+
+def test_spacing_follows_lightest_damping():
+    d = flexible_loop(n_modes=20, zeta=2e-3)
+    fn, zeta = model_poles(d)
+    grid = frequency_grid(d)
+    assert grid.zeta_min == pytest.approx(zeta.min())
+    assert zeta.min() == pytest.approx(2e-3)
+    ratio = np.diff(grid.f_hz) / grid.f_hz[:-1]
+    assert ratio.max() <= 2e-3 / 2 * (1 + 1e-9)
+    # limits: two decades below the lowest pole, one above the highest (no band limits)
+    assert grid.f_hz[0] == pytest.approx(fn.min() / 100)
+    assert grid.f_hz[-1] == pytest.approx(fn.max() * 10)
+
+
+def test_points_per_bandwidth_and_limits():
+    d = flexible_loop(n_modes=5)
+    grid = frequency_grid(d, f_min=1.0, f_max=10.0, zeta_min=0.01, points_per_bandwidth=8)
+    assert grid.f_hz[0] == pytest.approx(1.0) and grid.f_hz[-1] == pytest.approx(10.0)
+    assert np.max(np.diff(np.log(grid.f_hz))) <= np.log1p(2 * 0.01 / 8) * (1 + 1e-9)
+
+
+def two_band_sources() -> Diagram:
+    d = Diagram("bands")
+    d.add(SourceBlock("s1", X, WhiteSpectrum(2.0, size=1, band=(1.0, 10.0))))
+    d.add(SourceBlock("s2", X, WhiteSpectrum(5.0, size=1, band=(3.0, 4.0))))
+    d.add(GainBlock("sum", [[1.0, 1.0]], [X, X.renamed("y")], [X.renamed("z")]))
+    d.connect("s1.x", "sum.x")
+    d.connect("s2.x", "sum.y", {"a": "a"})
+    d.export_output("sum.z", prefix="")
+    return d
+
+
+def test_breakpoints_make_band_limited_white_noise_exact():
+    d = two_band_sources()
+    grid = frequency_grid(d)
+    assert grid.f_hz[0] == pytest.approx(1.0) and grid.f_hz[-1] == pytest.approx(10.0)
+    for b in (3.0, 4.0):
+        k = np.searchsorted(grid.f_hz, b)
+        assert grid.f_hz[k - 1] == pytest.approx(b * (1 - BREAKPOINT_GAP), rel=1e-15)
+        assert grid.f_hz[k] == pytest.approx(b * (1 + BREAKPOINT_GAP), rel=1e-15)
+        assert grid.keep[k - 1] and grid.keep[k]
+    res = analyze(d, grid)
+    # independent sources add: 2 * 9 Hz + 5 * 1 Hz
+    assert res.variance[0] == pytest.approx(23.0, rel=1e-8)
+    assert res.rms_error_grid[0] < 1e-7 * res.rms[0]
+
+
+def test_single_mode_rms_matches_analytic_integral():
+    # integral_0^inf |1 / (wn^2 - w^2 + 2 j z wn w)|^2 df = 1 / (8 z wn^3) for one-sided S0 = 1
+    fn, zeta = 3.0, 1e-3
+    plant = SyntheticModalPlant(
+        "plant", np.array([fn]), zeta, np.ones((1, 1)), np.ones((1, 1)), [X], [X.renamed("y")]
+    )
+    d = Diagram("sdof")
+    d.add(plant)
+    d.export_input("plant.x", prefix="u")
+    d.export_output("plant.y", prefix="y")
+    res = analyze(d, input_spectra={"plant.x": WhiteSpectrum(1.0, size=1)})
+    wn = 2 * np.pi * fn
+    exact = np.sqrt(1 / (8 * zeta * wn**3))
+    assert res.rms[0] == pytest.approx(exact, rel=1e-5)
+    assert abs(res.rms[0] - exact) <= res.rms_error[0]
+
+
+def test_user_array_grid_keeps_breakpoints_in_half_grid():
+    f = np.array([1.0, 2.0, 3.0 * (1 - BREAKPOINT_GAP), 3.0 * (1 + BREAKPOINT_GAP), 5.0, 6.0])
+    grid = FrequencyGrid.from_array(f, breakpoints=[3.0])
+    assert list(grid.half()) == [0, 2, 3, 4, 5]
+
+
+def test_bad_grid_requests():
+    with pytest.raises(PerformanceError, match="cannot choose the grid limits"):
+        frequency_grid(None)
+    with pytest.raises(PerformanceError, match="cannot choose the grid limits"):
+        frequency_grid(flexible_loop(n_modes=5), f_min=10.0, f_max=1.0)
+    with pytest.raises(PerformanceError, match="max_points"):
+        frequency_grid(flexible_loop(n_modes=5), zeta_min=1e-6, max_points=1000)
+    with pytest.raises(PerformanceError, match="must be > 0"):
+        frequency_grid(flexible_loop(n_modes=5), points_per_bandwidth=0)
