@@ -312,9 +312,10 @@ def reference_rms_error(
     The exact RMS integrates the tabulated PSD between its band edges (Gauss-Legendre); the fitted
     RMS is the Lyapunov solution of plant x filter, so it includes the fit's out-of-band tail.
     """
-    top = float(assembly.band_edges().max())
-    step = min(0.25, plant.damping * min(plant.mode_frequencies_hz) / 2.0)
-    exact = response_variance(plant, assembly.psd, assembly.band_edges(), 1.05 * top, step)
+    edges = assembly.band_edges()
+    exact = response_variance(
+        plant, assembly.psd, edges, 1.05 * float(edges.max()), 1.0, rel_step=plant.damping / 2.0
+    )
     series = control.series(shaping.statespace, plant.statespace())
     fitted = np.diag(_lyapunov_output(series, np.eye(plant.n_outputs)))
     return np.sqrt(fitted / exact) - 1.0

@@ -19,9 +19,16 @@ __all__ = ["quadrature_grid", "response_variance"]
 
 
 def quadrature_grid(
-    breakpoints: np.ndarray, f_max_hz: float, max_step_hz: float, n_nodes: int = 8
+    breakpoints: np.ndarray,
+    f_max_hz: float,
+    max_step_hz: float,
+    n_nodes: int = 8,
+    rel_step: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Gauss-Legendre nodes and weights on ``[0, f_max_hz]``, no segment straddling a breakpoint.
+
+    Segments are at most ``max_step_hz`` wide and, with ``rel_step``, split further by a geometric
+    grid of ratio ``1 + rel_step`` (for lightly damped modes: about half the smallest damping).
 
     Returns
     -------
@@ -38,6 +45,11 @@ def quadrature_grid(
     for lo, hi in itertools.pairwise(edges):
         n = int(np.ceil((hi - lo) / max_step_hz))
         pieces.append(np.linspace(lo, hi, n + 1))
+    if rel_step is not None:
+        if not rel_step > 0.0:
+            raise DisturbanceError(f"rel_step must be > 0, got {rel_step}")
+        f_geo = min(1e-3, max_step_hz, 1e-3 * f_max_hz)
+        pieces.append(np.geomspace(f_geo, f_max_hz, int(np.log(f_max_hz / f_geo) / rel_step) + 2))
     nodes = np.unique(np.concatenate(pieces))
     x, w = np.polynomial.legendre.leggauss(n_nodes)
     lo, hi = nodes[:-1, None], nodes[1:, None]
@@ -53,6 +65,7 @@ def response_variance(
     f_max_hz: float,
     max_step_hz: float = 0.25,
     n_nodes: int = 8,
+    rel_step: float | None = None,
 ) -> np.ndarray:
     """Output variances ``integral diag(G S G^H) df`` over ``[0, f_max_hz]``, shape (n_out,).
 
@@ -70,8 +83,10 @@ def response_variance(
         Largest quadrature segment, Hz; resolve the narrowest resonance (2 zeta f_n).
     n_nodes : int
         Gauss-Legendre nodes per segment.
+    rel_step : float, optional
+        Also limit segments to ``rel_step * f`` (see `quadrature_grid`).
     """
-    f, w = quadrature_grid(breakpoints, f_max_hz, max_step_hz, n_nodes)
+    f, w = quadrature_grid(breakpoints, f_max_hz, max_step_hz, n_nodes, rel_step)
     Gf = np.asarray(G(f))
     S = np.asarray(psd(f))
     if Gf.ndim != 3 or S.shape != (f.size, Gf.shape[2], Gf.shape[2]) or Gf.shape[0] != f.size:
