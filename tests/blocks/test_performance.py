@@ -49,9 +49,9 @@ def test_assemble_equals_interconnect(loop30):
         np.testing.assert_allclose(ours, theirs, rtol=1e-12, atol=1e-9 * np.abs(theirs).max())
 
 
-def test_psd_is_T_S_T_conjugate(loop30, result30):
+def test_psd_is_t_s_t_conjugate(loop30, result30):
     k = slice(100, 4000, 700)
-    T = frequency_response(loop30, result30.f_hz[k], inputs=list("Fx Fy Fz Tx Ty Tz".split()))
+    T = frequency_response(loop30, result30.f_hz[k], inputs=["Fx", "Fy", "Fz", "Tx", "Ty", "Tz"])
     S = np.diag(LEVELS)
     expected = T.data @ S @ np.conj(np.swapaxes(T.data, 1, 2))
     np.testing.assert_allclose(result30.psd[k], expected, rtol=1e-12, atol=0)
