@@ -44,3 +44,26 @@ __all__ = [
     "TabulatedSpectrum",
     "WhiteSpectrum",
 ]
+
+# ----- frequency-domain performance engine ----------------------------------------------------
+from blocks.freqgrid import FrequencyGrid, frequency_grid
+from blocks.frequency import PerformanceError, TransferFunctionData, frequency_response
+from blocks.lyapunov import LyapunovResult, lyapunov_rms
+from blocks.performance import PerformanceResult, UnstableError, analyze
+from blocks.sensitivity import GradientResult, finite_difference_gradient, rms_gradient
+
+__all__ += [
+    "FrequencyGrid",
+    "GradientResult",
+    "LyapunovResult",
+    "PerformanceError",
+    "PerformanceResult",
+    "TransferFunctionData",
+    "UnstableError",
+    "analyze",
+    "finite_difference_gradient",
+    "frequency_grid",
+    "frequency_response",
+    "lyapunov_rms",
+    "rms_gradient",
+]
