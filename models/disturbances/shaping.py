@@ -66,13 +66,14 @@ class ShapingOptions:
     Attributes
     ----------
     order : int
-        Butterworth order ``q`` of each band edge of each harmonic (>= 3); default 4. States per
-        wheel: ``q`` per harmonic (``2q`` if ``R_lo > 0``) plus ``4 allpass_sections``.
+        Butterworth order ``q`` of each band edge of each harmonic (>= 3); default 6 (output RMS on
+        the reference plant within 8%; raw signal variance +36% from the tail above the band).
+        States per wheel: ``q`` per harmonic (``2q`` if ``R_lo > 0``) plus ``4 allpass_sections``.
     allpass_sections : int
         First-order sections in each all-pass chain of the quadrature pair; default 5.
     """
 
-    order: int = 4
+    order: int = 6
     allpass_sections: int = 5
 
     def __post_init__(self) -> None:

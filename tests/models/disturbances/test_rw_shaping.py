@@ -92,10 +92,10 @@ def test_stated_accuracy_on_reference_plant():
 
 @pytest.mark.slow
 def test_stated_accuracy_full_assembly_default_order():
-    """Default options (order 4), three orthogonal wheels: within 12% on the reference plant."""
+    """Default options (order 6), three orthogonal wheels: within 10% on the reference plant."""
     sf = fit_shaping_filter(WheelAssembly(), ShapingOptions())
-    assert sf.n_states == 3 * (29 * 4 + 4 * 5)
-    assert np.all(np.abs(sf.reference_rms_error) < 0.12)
+    assert sf.n_states == 3 * (29 * 6 + 4 * 5)
+    assert np.all(np.abs(sf.reference_rms_error) < 0.10)
 
 
 def test_accuracy_improves_with_order():
