@@ -65,3 +65,23 @@ def test_speed_parameters_rebuild_the_spectrum():
     assert slower.spectrum.band[1] == pytest.approx(6.39 * 25.0)
     with pytest.raises(ValueError, match="lo_rpm < hi_rpm"):
         src.with_parameters(speed_hi_rpm=0.0)
+
+
+def test_frequency_engine_uses_the_exact_spectrum():
+    """blocks.performance on the source agrees with an independent Gauss-Legendre quadrature."""
+    from blocks.performance import analyze
+    from models.disturbances.variance import response_variance
+
+    assembly = WheelAssembly()
+    plant = ModalPlant(damping=0.01)
+    src = rwa_source("rwa", assembly, options=None)
+    d = Diagram("engine")
+    d.add(src)
+    port = Port("u", src.outputs[0].labels, src.outputs[0].units)
+    d.add(StateSpaceBlock("plant", plant.statespace(), [port], [Port("y", ("y0", "y1", "y2"))]))
+    d.connect("rwa.y", "plant.u")
+    d.export_output("plant.y")
+    result = analyze(d)
+    edges = assembly.band_edges()
+    exact = response_variance(plant, assembly.psd, edges, 330.0, 1.0, rel_step=0.005)
+    assert result.rms**2 == pytest.approx(exact, rel=1e-3)
