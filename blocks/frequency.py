@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import networkx as nx
 import numpy as np
@@ -94,7 +94,6 @@ class _Plan:
     steps: list[_Step]
     incoming: dict[str, list[Connection]]
     graph: nx.DiGraph
-    exported: dict[str, list[tuple[int, str]]] = field(default_factory=dict)
 
 
 def compile_diagram(diagram: Diagram, cut: Iterable[str] = ()) -> _Plan:
@@ -113,10 +112,6 @@ def compile_diagram(diagram: Diagram, cut: Iterable[str] = ()) -> _Plan:
             continue
         graph.add_edge(c.src_block, c.dst_block)
         incoming[c.dst_block].append(c)
-    exported: dict[str, list[tuple[int, str]]] = {n: [] for n in diagram.block_names}
-    for e in diagram.exported_inputs:
-        offset = diagram.block(e.block).input_offset(e.port)
-        exported[e.block] += [(offset + j, name) for j, name in enumerate(e.names)]
     cond = nx.condensation(graph)
     steps = []
     for node in nx.topological_sort(cond):
@@ -125,7 +120,7 @@ def compile_diagram(diagram: Diagram, cut: Iterable[str] = ()) -> _Plan:
             steps.append(_Step(tuple(members)))
         else:
             steps.append(_tear(diagram, set(members), cut))
-    return _Plan(diagram, steps, incoming, graph, exported)
+    return _Plan(diagram, steps, incoming, graph)
 
 
 def _tear(diagram: Diagram, members: set[str], cut: set[str]) -> _Step:

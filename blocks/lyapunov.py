@@ -28,7 +28,7 @@ from blocks.spectra import Spectrum, WhiteSpectrum
 __all__ = ["LyapunovResult", "assemble", "classify_poles", "diagram_poles", "lyapunov_rms"]
 
 POLE_TOLERANCE = 1e-9
-"""Poles with ``|Re p| <= POLE_TOLERANCE * max(1, max |p|)`` are marginal, above are unstable."""
+"""Relative tolerance of the marginal-pole test (see `classify_poles`)."""
 
 
 def assemble(diagram: Diagram, sources: bool = True) -> tuple[np.ndarray, ...]:
@@ -114,16 +114,26 @@ def _matrices(block, sources: bool) -> tuple[np.ndarray, ...]:
     return tuple(np.asarray(x, float) for x in (m.A, m.B, m.C, m.D))
 
 
-def diagram_poles(diagram: Diagram) -> np.ndarray:
-    """Poles of the interconnected diagram without its sources (rad/s), from `assemble`."""
+def diagram_poles(diagram: Diagram) -> tuple[np.ndarray, float]:
+    """Poles (rad/s) of the diagram without its sources, from `assemble`, and ``||A||_1``."""
     A = assemble(diagram, sources=False)[0]
-    return np.linalg.eigvals(A) if A.size else np.zeros(0, complex)
+    if not A.size:
+        return np.zeros(0, complex), 0.0
+    return np.linalg.eigvals(A), float(np.linalg.norm(A, 1))
 
 
-def classify_poles(poles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(unstable, marginal)`` poles by the `POLE_TOLERANCE` rule."""
+def classify_poles(poles: np.ndarray, a_norm: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """``(unstable, marginal)`` poles: marginal if ``|Re p| <= tol``, unstable if ``Re p > tol``.
+
+    ``tol = max(POLE_TOLERANCE * max(1, max |p|), sqrt(eps * a_norm))``: the second term is the
+    rounding spread of a defective (Jordan) eigenvalue such as a rigid-body double pole at 0 of a
+    matrix with 1-norm ``a_norm``, which must not be mistaken for instability.
+    """
     p = np.asarray(poles, complex)
-    tol = POLE_TOLERANCE * max(1.0, float(np.max(np.abs(p), initial=0.0)))
+    tol = max(
+        POLE_TOLERANCE * max(1.0, float(np.max(np.abs(p), initial=0.0))),
+        float(np.sqrt(np.finfo(float).eps * a_norm)),
+    )
     return p[p.real > tol], p[np.abs(p.real) <= tol]
 
 
@@ -183,7 +193,7 @@ def lyapunov_rms(
             f"{diagram.name}: white noise reaches outputs {bad} directly (D != 0): infinite RMS"
         )
     poles = np.linalg.eigvals(A) if A.size else np.zeros(0)
-    unstable, marginal = classify_poles(poles)
+    unstable, marginal = classify_poles(poles, float(np.linalg.norm(A, 1)) if A.size else 0.0)
     if unstable.size or marginal.size:
         bad = np.concatenate([unstable, marginal])
         listed = ", ".join(f"{p.real:.4g}{p.imag:+.4g}j" for p in bad[:20])

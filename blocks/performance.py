@@ -401,7 +401,7 @@ def _stability(diagram: Diagram) -> np.ndarray:
 
     if not all(b.has_statespace for b in diagram.blocks if not b.is_source):
         return np.zeros(0, complex)
-    unstable, marginal = classify_poles(diagram_poles(diagram))
+    unstable, marginal = classify_poles(*diagram_poles(diagram))
     if unstable.size:
         listed = ", ".join(f"{p.real:.4g}{p.imag:+.4g}j" for p in unstable[:20])
         raise UnstableError(

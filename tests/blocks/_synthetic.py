@@ -88,14 +88,18 @@ class SyntheticModalPlant(Block):
         )
 
     def _realization(self) -> tuple[np.ndarray, ...]:
-        # states (w_k q_k, dq_k/dt) per mode: ||A|| ~ w_max instead of w_max^2, which keeps the
-        # evaluation of (sI - A)^-1 near lightly damped low modes accurate (the test oracle).
+        # states (s_k q_k, dq_k/dt) per mode with s_k = w_k (1 for rigid-body modes): ||A|| ~ w_max
+        # instead of w_max^2, which keeps the evaluation of (sI - A)^-1 near lightly damped low
+        # modes accurate (the test oracle).
         n = self.freqs.size
         wk = TWO_PI * self.freqs
+        sk = np.where(wk > 0, wk, 1.0)
         zeta = self._parameters["zeta"]
-        A = np.block([[np.zeros((n, n)), np.diag(wk)], [-np.diag(wk), -np.diag(2 * zeta * wk)]])
+        A = np.block(
+            [[np.zeros((n, n)), np.diag(sk)], [-np.diag(wk**2 / sk), -np.diag(2 * zeta * wk)]]
+        )
         B = np.vstack([np.zeros((n, self.n_inputs)), self.B_modes])
-        C = np.hstack([self.C_modes / wk, np.zeros((self.n_outputs, n))])
+        C = np.hstack([self.C_modes / sk, np.zeros((self.n_outputs, n))])
         return A, B, C, np.zeros((self.n_outputs, self.n_inputs))
 
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from _synthetic import flexible_loop
+from _synthetic import SyntheticModalPlant, flexible_loop
 
-from blocks import FunctionSpectrum, GainBlock, WhiteSpectrum
+from blocks import Diagram, FunctionSpectrum, GainBlock, Port, WhiteSpectrum
 from blocks.frequency import PerformanceError, frequency_response
 from blocks.lyapunov import assemble, lyapunov_rms
 from blocks.performance import UnstableError, analyze
@@ -176,6 +176,23 @@ def test_unstable_loop_is_refused_listing_poles():
     assert "j" in str(err.value).split("(rad/s):")[1]
     with pytest.raises(UnstableError, match="unstable or marginal"):
         lyapunov_rms(unstable_loop(), input_spectra=WHITE)
+
+
+def test_rigid_body_double_pole_is_marginal_not_unstable():
+    # a free mode (0 Hz) the output does not see: RMS is finite, Lyapunov is refused
+    x, y = Port("x", ("a", "b")), Port("y", ("p",))
+    B = np.array([[1.0, 0.5], [0.3, 1.0], [1.0, -0.2]])
+    C = np.array([[0.0, 1.0, 0.7]])
+    d = Diagram("free")
+    d.add(SyntheticModalPlant("plant", np.array([0.0, 2.0, 5.0]), 0.01, B, C, [x], [y]))
+    d.export_input("plant.x", prefix="")
+    d.export_output("plant.y", prefix="")
+    white = {"plant.x": WhiteSpectrum([1.0, 2.0])}
+    res = analyze(d, input_spectra=white)
+    assert res.marginal_poles.size == 2
+    np.testing.assert_allclose(res.mode_variance[0, 0], 0, atol=1e-12 * res.variance[0])
+    with pytest.raises(UnstableError, match="marginal"):
+        lyapunov_rms(d, input_spectra=white)
 
 
 def test_lyapunov_rejects_non_white_inputs():
