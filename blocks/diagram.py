@@ -176,7 +176,7 @@ class Diagram:
         return driven
 
     def export_input(self, ref: str, prefix: str | None = None) -> None:
-        """Make input port ``ref`` an external input.
+        """Make input port ``ref`` an external input (un-grounding it if it was grounded).
 
         External signal names are ``prefix + label``; the default prefix is ``'block:port:'``.
         """
@@ -186,6 +186,7 @@ class Diagram:
             raise DiagramError(f"{self.name}: input {ref} is already driven by {driven}")
         self._inputs.append(Export(block.name, port.name, self._names(ref, port, prefix)))
         self._check_unique_names(self._inputs, "input")
+        self._grounded.discard((block.name, port.name))
 
     def export_output(self, ref: str, prefix: str | None = None) -> None:
         """Make output port ``ref`` an external output (names as in `export_input`)."""

@@ -1,0 +1,189 @@
+"""Command line ``tpf-sci``: tables, modes, mass, Cmatrix, report, sweeps, NASTRAN deck.
+
+Every command accepts ``--design FILE.toml`` (``[design]`` and ``[constants]`` tables; any field
+of `DesignVector` / `ConstantsVector`) and ``--cache DIR``. Bad input gives one line on stderr
+and exit status 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from tpf_sci.design import ConstantsVector, DesignError, DesignVector, load_design
+from tpf_sci.integrated import MODEL_NAMES, VariantError, components_of
+
+__all__ = ["main"]
+
+EXIT_USAGE = 2
+
+
+class CLIError(Exception):
+    """A user error reported as one line."""
+
+
+def _progress(enabled: bool) -> Callable[[str], None] | None:
+    if not enabled:
+        return None
+
+    def say(message: str) -> None:
+        print(f"... {message}", file=sys.stderr, flush=True)
+
+    return say
+
+
+def _vectors(args: argparse.Namespace) -> tuple[DesignVector, ConstantsVector]:
+    if args.design is None:
+        return DesignVector(), ConstantsVector()
+    return load_design(args.design)
+
+
+def _variants(args: argparse.Namespace) -> list[str]:
+    names = args.variants or list(MODEL_NAMES)
+    for name in names:
+        components_of(name)
+    return names
+
+
+def _simulate(args: argparse.Namespace, variants: Sequence[str]):
+    from tpf_sci.simulation import run_simulation
+
+    design, constants = _vectors(args)
+    return run_simulation(design, constants, variants=variants, cache_dir=args.cache,
+                          progress=_progress(not args.quiet))  # fmt: skip
+
+
+def _model(args: argparse.Namespace):
+    from tpf_sci.simulation import build_model
+
+    design, constants = _vectors(args)
+    return build_model(design, constants, cache_dir=args.cache, progress=_progress(not args.quiet))
+
+
+def cmd_table(args: argparse.Namespace) -> None:
+    from tpf_sci.report import table_json, table_text
+
+    result = _simulate(args, _variants(args))
+    print(json.dumps(table_json(result), indent=2) if args.json else table_text(result))
+
+
+def cmd_modes(args: argparse.Namespace) -> None:
+    from tpf_sci.report import modes_json, modes_text
+
+    model = _model(args)
+    print(json.dumps(modes_json(model), indent=2) if args.json else modes_text(model))
+
+
+def cmd_mass(args: argparse.Namespace) -> None:
+    from tpf_sci.report import mass_json, mass_text
+
+    model = _model(args)
+    print(json.dumps(mass_json(model), indent=2) if args.json else mass_text(model))
+
+
+def cmd_cmatrix(args: argparse.Namespace) -> None:
+    from tpf_sci.cmatrix import compute_cmatrix
+
+    design, constants = _vectors(args)
+    C = compute_cmatrix(design, constants)
+    if args.out:
+        C.save(args.out)
+        print(f"wrote {args.out}")
+        return
+    if args.json:
+        print(json.dumps({"rows": list(C.rows), "columns": list(C.columns),
+                          "matrix": C.matrix.tolist()}))  # fmt: skip
+        return
+    for i, row in enumerate(C.rows):
+        terms = [f"{C.matrix[i, j]:+.6g}*{col}" for j, col in enumerate(C.columns)
+                 if abs(C.matrix[i, j]) > 1e-9]  # fmt: skip
+        print(f"{row} = " + " ".join(terms))
+
+
+def cmd_report(args: argparse.Namespace) -> None:
+    from tpf_sci.figures import write_figures
+    from tpf_sci.report import mass_text, modes_text, table_json, table_text
+
+    result = _simulate(args, _variants(args))
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    text = "\n\n".join([
+        "TPF SCI nominal integrated-model analysis (tpf-sci)",
+        "Mass breakdown (Table 7.2)\n" + mass_text(result.model),
+        "First flexible modes (Table 7.1)\n" + modes_text(result.model),
+        table_text(result),
+    ])  # fmt: skip
+    print(text)
+    (out / "report.txt").write_text(text + "\n")
+    (out / "table7_4.json").write_text(json.dumps(table_json(result), indent=2) + "\n")
+    paths = write_figures(result, out, _progress(not args.quiet))
+    print(f"\nwrote {out / 'report.txt'}, {out / 'table7_4.json'} and {len(paths)} figures")
+
+
+def cmd_nastran_deck(args: argparse.Namespace) -> None:
+    from tpf_sci.nastran_cli import write_nominal_deck
+
+    write_nominal_deck(args.out)
+    print(f"wrote {args.out}")
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="tpf-sci",
+        description="Integrated model of the TPF structurally connected interferometer.",
+    )
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--design", metavar="FILE.toml", help="design/constants overrides")
+    common.add_argument("--cache", metavar="DIR", help="FE cache directory")
+    common.add_argument("--quiet", action="store_true", help="no progress messages")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    def add(name: str, func: Callable, help: str, **kw: Any) -> argparse.ArgumentParser:
+        p = sub.add_parser(name, parents=[common], help=help, **kw)
+        p.set_defaults(func=func)
+        return p
+
+    for name, func, help in (
+        ("table", cmd_table, "Table 7.4: RMS of all outputs for the variants, with requirements"),
+        ("modes", cmd_modes, "Table 7.1: first flexible modes"),
+        ("mass", cmd_mass, "Table 7.2: mass breakdown"),
+    ):
+        p = add(name, func, help)
+        p.add_argument("--json", action="store_true", help="machine-readable output")
+        if name == "table":
+            p.add_argument("--variants", nargs="+", metavar="NAME", help="model names")
+    p = add("cmatrix", cmd_cmatrix, "the 15 x 54 optical sensitivity matrix")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--out", metavar="FILE.npz", help="save it")
+    p = add("report", cmd_report, "Table 7.4 beside the thesis and all figures into a folder")
+    p.add_argument("--out", default="results", metavar="DIR")
+    p.add_argument("--variants", nargs="+", metavar="NAME")
+    p = add("nastran-deck", cmd_nastran_deck, "write the nominal spacecraft as a NASTRAN deck")
+    p.add_argument("--out", required=True, metavar="FILE.dat")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; returns the exit status."""
+    parser = _parser()
+    args = parser.parse_args(argv)
+    try:
+        args.func(args)
+    except (DesignError, VariantError, CLIError) as exc:
+        print(f"tpf-sci: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except ValueError as exc:
+        print(f"tpf-sci: error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("tpf-sci: interrupted", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
