@@ -94,6 +94,7 @@ class _Plan:
     steps: list[_Step]
     incoming: dict[str, list[Connection]]
     graph: nx.DiGraph
+    ancestors: dict[str, set[str]]
 
 
 def compile_diagram(diagram: Diagram, cut: Iterable[str] = ()) -> _Plan:
@@ -120,7 +121,8 @@ def compile_diagram(diagram: Diagram, cut: Iterable[str] = ()) -> _Plan:
             steps.append(_Step(tuple(members)))
         else:
             steps.append(_tear(diagram, set(members), cut))
-    return _Plan(diagram, steps, incoming, graph)
+    ancestors = {n: nx.ancestors(graph, n) for n in graph}
+    return _Plan(diagram, steps, incoming, graph, ancestors)
 
 
 def _tear(diagram: Diagram, members: set[str], cut: set[str]) -> _Step:
@@ -295,7 +297,7 @@ def compose(
             if block.is_source or name in cut or block.n_inputs == 0:
                 out = np.zeros((block.n_outputs, nf, width), dtype=complex)
             else:
-                out = _apply_block(block, f, U, cache)
+                out = _apply_active(block, f, U, _active(plan, name, columns, ncol, width), cache)
             for i, k in y_cols.get(name, ()):
                 out[i, :, k] += 1.0
             local[name] = out
@@ -310,6 +312,27 @@ def compose(
         k: np.ascontiguousarray(np.swapaxes(v[:, :, :ncol], 0, 1)) for k, v in U_rec.items()
     }
     return result, recorded
+
+
+def _active(plan: _Plan, name: str, columns: Sequence[Column], ncol: int, width: int) -> np.ndarray:
+    """Columns that can be nonzero at a block's inputs (injected upstream, or torn)."""
+    up = plan.ancestors[name]
+    live = [
+        k for k, c in enumerate(columns) if c.block in up or (c.kind == "input" and c.block == name)
+    ]
+    return np.array(live + list(range(ncol, width)), dtype=int)
+
+
+def _apply_active(
+    block: Block, f: np.ndarray, U: np.ndarray, active: np.ndarray, cache: dict
+) -> np.ndarray:
+    """`_apply_block` on the active columns only (the others are structurally zero)."""
+    if active.size == U.shape[2]:
+        return _apply_block(block, f, U, cache)
+    out = np.zeros((block.n_outputs, U.shape[1], U.shape[2]), dtype=complex)
+    if active.size:
+        out[:, :, active] = _apply_block(block, f, U[:, :, active], cache)
+    return out
 
 
 def _close_loop(step: _Step, local: dict[str, np.ndarray], ncol: int, U_rec: dict) -> None:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from _synthetic import SyntheticModalPlant, flexible_loop
 
-from blocks import Diagram, FunctionSpectrum, GainBlock, Port, WhiteSpectrum
+from blocks import Diagram, FunctionSpectrum, GainBlock, Port, SourceBlock, WhiteSpectrum
 from blocks.frequency import PerformanceError, frequency_response
 from blocks.lyapunov import assemble, lyapunov_rms
 from blocks.performance import UnstableError, analyze
@@ -149,6 +149,14 @@ def test_bad_psd_values(matrix, match):
     with pytest.raises(PerformanceError, match=match) as err:
         analyze(d, np.geomspace(1, 10, 20), input_spectra={"iso.u": Raw(None, 6)})
     assert "iso.u" in str(err.value)
+
+
+def test_source_spectrum_of_wrong_shape_names_the_source():
+    d = flexible_loop(n_modes=5, n_perf=2, noise_rms=1e-3)
+    bad = FunctionSpectrum(lambda f: np.ones((f.size, 3, 3), complex), 2)
+    d.replace(SourceBlock("noise", d.block("noise").outputs[0], bad))
+    with pytest.raises(PerformanceError, match=r"spectrum of noise.*\(n, 3, 3\)|spectrum of noise"):
+        analyze(d, np.geomspace(1, 10, 20))
 
 
 def test_bad_grid_is_rejected():
