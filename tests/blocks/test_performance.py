@@ -155,7 +155,7 @@ def test_source_spectrum_of_wrong_shape_names_the_source():
     d = flexible_loop(n_modes=5, n_perf=2, noise_rms=1e-3)
     bad = FunctionSpectrum(lambda f: np.ones((f.size, 3, 3), complex), 2)
     d.replace(SourceBlock("noise", d.block("noise").outputs[0], bad))
-    with pytest.raises(PerformanceError, match=r"spectrum of noise.*\(n, 3, 3\)|spectrum of noise"):
+    with pytest.raises(PerformanceError, match=r"spectrum of noise.*\(20, 3, 3\)"):
         analyze(d, np.geomspace(1, 10, 20))
 
 
