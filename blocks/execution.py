@@ -7,7 +7,8 @@ responses) travels to each worker once per study, never once per task:
 
 - `SerialBackend` calls the function in this process;
 - `ProcessBackend` hands ``func`` and ``shared`` to each worker process through the pool
-  initializer (``concurrent.futures.ProcessPoolExecutor``);
+  initializer (``concurrent.futures.ProcessPoolExecutor``), serialized once with cloudpickle
+  (so closures, e.g. spectra built from local functions, travel too);
 - `DaskBackend` scatters ``shared`` to every worker with ``client.scatter(broadcast=True)`` and
   submits one task per chunk with ``retries``; the scheduler reruns the tasks of a worker that
   dies. Without an address it starts an in-process ``LocalCluster`` (2 worker processes, 1 thread
@@ -181,9 +182,10 @@ class SerialBackend(_ContextBackend):
 _WORKER_STATE: dict[str, Any] = {}
 
 
-def _init_process(func: WorkFunction, shared: Any) -> None:
-    _WORKER_STATE["func"] = func
-    _WORKER_STATE["shared"] = shared
+def _init_process(payload: bytes) -> None:
+    import cloudpickle
+
+    _WORKER_STATE["func"], _WORKER_STATE["shared"] = cloudpickle.loads(payload)
 
 
 def _process_chunk(task: ChunkTask) -> dict[str, np.ndarray]:
@@ -222,13 +224,16 @@ class ProcessBackend(_ContextBackend):
         """Yield each chunk's results as its worker finishes it."""
         import multiprocessing
 
+        import cloudpickle
+
+        payload = cloudpickle.dumps((func, shared))
         pending = list(tasks)
         for attempt in range(self.retries + 1):
             pool = ProcessPoolExecutor(
                 self.n_workers,
                 multiprocessing.get_context(self.mp_context),
                 initializer=_init_process,
-                initargs=(func, shared),
+                initargs=(payload,),
             )
             futures = {pool.submit(_process_chunk, t): t for t in pending}
             try:

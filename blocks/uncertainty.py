@@ -11,6 +11,7 @@ requirement (value <= requirement) with a Wilson or Clopper-Pearson confidence i
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping
@@ -36,6 +37,7 @@ __all__ = [
     "Uniform",
     "first_order",
     "monte_carlo",
+    "parse_distribution",
     "probability_of_meeting",
     "sample_parameters",
 ]
@@ -188,6 +190,40 @@ class Triangular(Distribution):
     def variance(self) -> float:
         a, c, b = self.low, self.mode, self.high
         return (a * a + b * b + c * c - a * b - a * c - b * c) / 18.0
+
+
+_KINDS: dict[str, type[Distribution]] = {
+    "normal": Normal,
+    "uniform": Uniform,
+    "lognormal": LogNormal,
+    "triangular": Triangular,
+}
+
+
+def parse_distribution(text: str) -> Distribution:
+    """A distribution from ``kind:a,b[,c]`` (command-line form).
+
+    ``normal:MEAN,STD``, ``uniform:LOW,HIGH``, ``lognormal:MEDIAN,SIGMA``,
+    ``triangular:LOW,MODE,HIGH``.
+    """
+    if not isinstance(text, str):
+        raise UncertaintyError(f"distribution must be a string, got {type(text).__name__}")
+    kind, _, args = text.partition(":")
+    cls = _KINDS.get(kind.strip().lower())
+    if cls is None:
+        raise UncertaintyError(
+            f"unknown distribution {kind!r} in {text!r}; use one of {sorted(_KINDS)}"
+        )
+    try:
+        values = [float(a) for a in args.split(",")] if args.strip() else []
+    except ValueError:
+        raise UncertaintyError(f"distribution {text!r}: arguments must be numbers") from None
+    n = len(dataclasses.fields(cls))
+    if len(values) != n:
+        raise UncertaintyError(
+            f"distribution {text!r}: {kind} takes {n} numbers, got {len(values)}"
+        )
+    return cls(*values)
 
 
 def _check_distributions(distributions: Any) -> dict[str, Distribution]:

@@ -160,3 +160,19 @@ def test_monte_carlo_is_resumable(tmp_path):
 def test_invalid_input_is_named(make, match):
     with pytest.raises(UncertaintyError, match=match):
         make()
+
+
+def test_parse_distribution():
+    from blocks.uncertainty import parse_distribution
+
+    assert parse_distribution("lognormal:0.001,0.3") == LogNormal(0.001, 0.3)
+    assert parse_distribution("Triangular: 0, 1, 4") == Triangular(0.0, 1.0, 4.0)
+    assert parse_distribution("uniform:2500,3500") == Uniform(2500.0, 3500.0)
+    for bad, match in (
+        ("gamma:1,2", "unknown"),
+        ("normal:1", "takes 2"),
+        ("normal:a,b", "numbers"),
+        ("uniform:2,1", "low < high"),
+    ):
+        with pytest.raises(UncertaintyError, match=match):
+            parse_distribution(bad)
