@@ -2,12 +2,13 @@
 
 At each frequency the diagram is linear. Every block output is carried as its *response to a
 set of exogenous columns* (exported input signals, source output signals, or injections at a
-block's outputs), ``Y_b (n_freq, n_out_b, n_cols)``. Blocks are visited in topological order of
+block's outputs), ``Y_b (n_out_b, n_freq, n_cols)``. Blocks are visited in topological order of
 the condensation of the graph (strongly connected components). Inside a component (a feedback
 loop) the fewest signals are *torn*: the torn signals become extra columns, the acyclic
 remainder is composed, and the small system ``(I - L) v = G`` (``n_torn x n_torn``) is solved per
-frequency. Only responses to the requested columns are formed, never dense transfer matrices over
-all signals, and the frequency axis is processed in chunks so memory stays bounded.
+frequency. Only responses to the requested columns are formed (and, per block, only to the
+columns injected upstream of it), never dense transfer matrices over all signals, and the
+frequency axis is processed in chunks of at most ``memory_bytes`` working memory.
 
 Blocks are evaluated through their cheapest available form:
 
@@ -26,6 +27,7 @@ import itertools
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
+import control as ct
 import networkx as nx
 import numpy as np
 
@@ -369,7 +371,7 @@ def chunk_size(plan: _Plan, n_cols: int, budget: float = DEFAULT_MEMORY_BYTES) -
         (b.n_inputs + 2 * b.n_outputs) * (n_cols + 8) + b.n_inputs * b.n_outputs for b in blocks
     )
     per_freq += 16 * sum(
-        getattr(b, "natural_frequencies_hz", np.zeros(0)).size * (n_cols + 2)
+        np.size(getattr(b, "natural_frequencies_hz", ())) * (n_cols + 2)
         for b in blocks
         if is_modal(b)
     )
@@ -404,6 +406,15 @@ class TransferFunctionData:
         return self.data[
             :, _index(self.output_names, output, "output"), _index(self.input_names, input, "input")
         ]
+
+    def to_frd(self) -> ct.FrequencyResponseData:
+        """The data as a python-control FRD (frequencies in rad/s, signal names kept)."""
+        return ct.frd(
+            np.moveaxis(self.data, 0, -1),
+            2 * np.pi * self.f_hz,
+            inputs=list(self.input_names),
+            outputs=list(self.output_names),
+        )
 
     def select(
         self, inputs: Sequence[str] | None = None, outputs: Sequence[str] | None = None

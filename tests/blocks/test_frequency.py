@@ -194,6 +194,9 @@ def test_select_and_transfer_labels():
     np.testing.assert_array_equal(sub.data[:, 1, 0], tf.transfer("in_b", "iso_Fz"))
     with pytest.raises(PerformanceError, match="no input named 'zz'"):
         tf.transfer("zz", "y1")
+    frd = tf.to_frd()
+    assert frd.input_labels == list(tf.input_names)
+    np.testing.assert_array_equal(frd.frdata[1, 2], tf.transfer("in_c", "y1"))
 
 
 @pytest.mark.parametrize(
