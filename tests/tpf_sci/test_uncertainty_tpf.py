@@ -1,0 +1,160 @@
+"""TPF uncertainty: parameter wiring, analytic gradients, Monte Carlo report, command line.
+
+A small spacecraft (4 bays, mirror mesh 2, modes to 15 Hz, 1% damping, coarse grid) keeps each
+evaluation to a second or two; the invariants tested do not depend on the model size.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+import numpy as np
+import pytest
+
+from blocks.performance import analyze
+from blocks.uncertainty import LogNormal, Normal, UncertaintyError, Uniform
+from tpf_sci.design import ConstantsVector, DesignVector, save_design
+from tpf_sci.integrated import OUTPUTS
+from tpf_sci.uncertainty import (
+    TPFUncertaintyModel,
+    add_uncertainty_parser,
+    parse_params,
+    requirements,
+    run_uncertainty,
+)
+
+DESIGN = DesignVector(n_bays=4, element_radius=0.01016, frame_width=1.0, frame_height=1.0)
+CONSTANTS = ConstantsVector(mesh_res=2, f_max_hz=15.0, modal_damping=0.01)
+PPB = 2.0
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    return tmp_path_factory.mktemp("fe_cache")
+
+
+@pytest.fixture(scope="module")
+def model(cache):
+    from tpf_sci.simulation import SimulationOptions, build_model
+
+    return build_model(
+        DESIGN, CONSTANTS, options=SimulationOptions(points_per_bandwidth=PPB), cache_dir=cache
+    )
+
+
+@pytest.fixture(scope="module")
+def func():
+    return TPFUncertaintyModel()
+
+
+def test_nominal_parameters_reproduce_the_simulation(model, func):
+    reference = analyze(model.variant(func.variant), model.grid)
+    values = func({"modal_damping": CONSTANTS.modal_damping, "sensor_noise": 1.0}, model)
+    np.testing.assert_allclose([values[o] for o in OUTPUTS], reference.rms, rtol=1e-12)
+
+
+def test_sensor_noise_adds_variance_quadratically(model, func):
+    """Independent sources: rms^2(L) = A + L^2 B, so three levels pin the third value."""
+    r = {lv: func({"sensor_noise": lv}, model) for lv in (0.5, 1.0, 2.0)}
+    for o in ("OPD12", "DWTx13", "DBSy14"):
+        b = (r[1.0][o] ** 2 - r[0.5][o] ** 2) / (1.0 - 0.25)
+        a = r[1.0][o] ** 2 - b
+        assert b > 0
+        assert math.isclose(r[2.0][o] ** 2, a + 4.0 * b, rel_tol=1e-9)
+
+
+def test_analytic_gradient_matches_fixed_grid_differences(model, func):
+    params = {"modal_damping": CONSTANTS.modal_damping, "sensor_noise": 1.0}
+    grad = func.gradient(params, model)
+    diagram = model.variant(func.variant)
+
+    def rms(block, **value):
+        d = diagram.copy()
+        d.replace(d.block(block).with_parameters(**value))
+        return analyze(d, model.grid).rms
+
+    h = 1e-3 * CONSTANTS.modal_damping
+    z = CONSTANTS.modal_damping
+    fd_zeta = (rms("plant", zeta=z + h) - rms("plant", zeta=z - h)) / (2 * h)
+    fd_level = (rms("sn", level=1.01) - rms("sn", level=0.99)) / 0.02
+    for i, o in enumerate(OUTPUTS):
+        assert math.isclose(grad[o]["modal_damping"], fd_zeta[i], rel_tol=1e-4)
+        assert math.isclose(grad[o]["sensor_noise"], fd_level[i], rel_tol=1e-4)
+        assert grad[o]["modal_damping"] < 0, "more damping, less RMS"
+
+
+def test_wheel_speed_range_rebuilds_the_disturbance(model, func):
+    nominal = func({"wheel_speed_max_rpm": CONSTANTS.wheel_speed_max_rpm}, model)
+    reference = analyze(model.variant(func.variant), model.grid).rms
+    np.testing.assert_allclose([nominal[o] for o in OUTPUTS], reference, rtol=1e-3)
+    slower = func({"wheel_speed_max_rpm": 1500.0}, model)
+    assert any(not math.isclose(slower[o], nominal[o], rel_tol=1e-3) for o in OUTPUTS)
+    with pytest.raises(UncertaintyError, match="wheel_speed_min_rpm"):
+        func({"wheel_speed_max_rpm": -5.0}, model)
+
+
+def test_monte_carlo_report_and_resume(model, tmp_path):
+    dists = {"modal_damping": LogNormal(0.01, 0.2), "sensor_noise": Uniform(0.5, 1.5)}
+    report = run_uncertainty(dists, 4, model=model, seed=3, store_dir=tmp_path, chunk_size=2)
+    mc = report.monte_carlo
+    one = TPFUncertaintyModel()({k: float(v[2]) for k, v in mc.samples.items()}, model)
+    assert math.isclose(mc.outputs["OPD13"][2], one["OPD13"], rel_tol=1e-12)
+    reqs = requirements(CONSTANTS)
+    for o in OUTPUTS:
+        p = report.probability[o]
+        assert p.successes == int(np.sum(mc.outputs[o] <= reqs[o])) and p.low <= p.high
+    assert report.probability["all"].successes <= min(
+        report.probability[o].successes for o in OUTPUTS
+    )
+    fo = report.first_order
+    assert set(fo.gradient["OPD12"]) == set(dists)
+    mean_shift = abs(fo.mean["OPD12"] / float(mc.mean()["OPD12"]) - 1)
+    assert mean_shift < 0.2, "a few samples agree with the linearization to first order"
+    data = report.to_json()
+    assert data["n_samples"] == 4 and set(data["outputs"]) == set(OUTPUTS)
+    assert "P(meet)" in report.text()
+    again = run_uncertainty(
+        dists, 4, model=model, seed=3, store_dir=tmp_path, chunk_size=2, with_first_order=False
+    )
+    np.testing.assert_array_equal(again.monte_carlo.outputs["OPD12"], mc.outputs["OPD12"])
+
+
+def test_invalid_parameters_are_named(model):
+    with pytest.raises(UncertaintyError, match="unknown uncertain parameter 'gain'"):
+        run_uncertainty({"gain": Normal(1, 0.1)}, 4, model=model)
+    with pytest.raises(UncertaintyError, match="no effect on variant OL"):
+        run_uncertainty({"sensor_noise": Uniform(0.5, 1.5)}, 4, model=model, variant="OL")
+    with pytest.raises(UncertaintyError, match="given twice"):
+        parse_params(["sensor_noise=uniform:0,1", "sensor_noise=uniform:0,2"], CONSTANTS)
+    with pytest.raises(UncertaintyError, match="NAME=KIND"):
+        parse_params(["sensor_noise"], CONSTANTS)
+    defaults = parse_params([], CONSTANTS)
+    assert defaults["modal_damping"] == LogNormal(CONSTANTS.modal_damping, 0.3)
+
+
+def test_command_line(model, cache, tmp_path, capsys):
+    design_file = tmp_path / "small.toml"
+    save_design(design_file, DESIGN, CONSTANTS)
+    parser = argparse.ArgumentParser(prog="tpf-sci")
+    add_uncertainty_parser(parser.add_subparsers(dest="command"))
+    args = parser.parse_args([
+        "uncertainty", "--design", str(design_file), "--cache", str(cache), "--samples", "2",
+        "--param", "sensor_noise=uniform:0.5,1.5", "--no-first-order", "--json",
+        "--points-per-bandwidth", str(PPB), "--no-progress", "--chunk-size", "1",
+    ])  # fmt: skip
+    args.func(args)
+    data = json.loads(capsys.readouterr().out)
+    assert data["n_samples"] == 2 and data["outputs"]["OPD12"]["fo_mean"] is None
+    low, high = data["outputs"]["OPD12"]["p_meet_ci"]
+    assert 0.0 <= low <= high <= 1.0
+
+
+@pytest.mark.slow
+def test_truss_modulus_regenerates_the_structure(model, func):
+    nominal = func({"truss_modulus": DESIGN.truss_modulus}, model)
+    reference = analyze(model.variant(func.variant), model.grid).rms
+    np.testing.assert_allclose([nominal[o] for o in OUTPUTS], reference, rtol=1e-6)
+    stiffer = func({"truss_modulus": 1.2 * DESIGN.truss_modulus}, model)
+    assert any(not math.isclose(stiffer[o], nominal[o], rel_tol=1e-3) for o in OUTPUTS)

@@ -1,0 +1,494 @@
+"""Uncertainty analysis of the TPF SCI integrated model: distribution of each RMS output.
+
+Uncertain parameters (`PARAMETERS`), each mapped onto the integrated diagram of
+`tpf_sci.simulation.build_model`:
+
+- ``modal_damping``: modal damping ratio of every flexible mode (the plant's ``zeta``);
+- ``sensor_noise``: factor on the sensor-noise RMS levels (the ``sn`` source's ``level``;
+  1 = half the requirements, thesis 5.2);
+- ``wheel_speed_max_rpm``: upper end of the uniform wheel-speed range (the RWA source is rebuilt);
+- ``truss_modulus``: truss Young's modulus, Pa (the FE model is regenerated and re-solved for
+  each sample: exact, and as costly as a new design).
+
+`TPFUncertaintyModel` is the work function ``params -> {output: RMS}`` (SI units); the nominal
+`tpf_sci.simulation.TPFModel` is the shared data, broadcast once to every worker. Each sample gets
+its own frequency grid (`blocks.freqgrid.frequency_grid` with the model's density) whenever the
+modal content or the disturbance band changes, so each RMS is converged; with nominal values the
+evaluation is exactly that of `run_simulation`. `TPFUncertaintyModel.gradient` gives the analytic
+gradient (`blocks.sensitivity.rms_gradient`) for damping and sensor noise and central differences
+for the wheel speed and the truss modulus, for first-order propagation.
+
+The command line (`add_uncertainty_parser`, `uncertainty_main`) prints, per output, the Monte
+Carlo mean and standard deviation, the first-order ones, and the probability of meeting the
+requirement (Table 4.1) with its confidence interval.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import tempfile
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from blocks.execution import Backend, make_backend
+from blocks.freqgrid import frequency_grid
+from blocks.performance import analyze
+from blocks.sensitivity import rms_gradient
+from blocks.studies import fingerprint
+from blocks.uncertainty import (
+    Distribution,
+    FirstOrderResult,
+    MonteCarloResult,
+    ProbabilityEstimate,
+    UncertaintyError,
+    first_order,
+    monte_carlo,
+    parse_distribution,
+    probability_of_meeting,
+)
+from tpf_sci.design import ConstantsVector, DesignVector
+from tpf_sci.integrated import OUTPUTS, components_of, select_variant
+
+__all__ = [
+    "DEFAULT_VARIANT",
+    "PARAMETERS",
+    "TPFUncertaintyModel",
+    "UncertaintyReport",
+    "add_uncertainty_parser",
+    "requirements",
+    "run_uncertainty",
+    "uncertainty_main",
+]
+
+#: Variant analysed by default: the full closed loop (Table 7.3's last model).
+DEFAULT_VARIANT = "CL_ISO_ACS_SN_OC"
+#: Uncertain parameters and what they change.
+PARAMETERS = {
+    "modal_damping": "modal damping ratio of every flexible mode (plant zeta)",
+    "sensor_noise": "factor on the sensor-noise RMS levels (sn level; 1 = nominal)",
+    "wheel_speed_max_rpm": "upper end of the uniform wheel-speed range, rpm",
+    "truss_modulus": "truss Young's modulus, Pa (FE model regenerated per sample)",
+}
+#: Diagram parameter of each parameter with an analytic RMS gradient.
+_ANALYTIC = {"modal_damping": "plant.zeta", "sensor_noise": "sn.level"}
+#: Relative central-difference step of the other parameters (of the parameter value). Each side
+#: is evaluated on its own converged grid, so the step must dwarf the grid's RMS error.
+FD_RELATIVE_STEP = 1e-2
+
+
+def requirements(constants: ConstantsVector) -> dict[str, float]:
+    """RMS requirement of each of the 15 outputs, SI (Table 4.1)."""
+    level = {"OPD": constants.requirement_opd, "DWT": constants.requirement_dwt,
+             "DBS": constants.requirement_dbs}  # fmt: skip
+    return {name: level[name[:3]] for name in OUTPUTS}
+
+
+@dataclass(frozen=True)
+class TPFUncertaintyModel:
+    """Work function: uncertain parameters -> RMS of the 15 outputs of one variant.
+
+    Parameters
+    ----------
+    variant : str
+        Model variant (Table 7.3 name), default `DEFAULT_VARIANT`.
+    """
+
+    variant: str = DEFAULT_VARIANT
+
+    def __post_init__(self) -> None:
+        components_of(self.variant)
+
+    def check(self, names: Sequence[str]) -> None:
+        """Raise `UncertaintyError` for unknown parameters or ones the variant ignores."""
+        for name in names:
+            if name not in PARAMETERS:
+                raise UncertaintyError(
+                    f"unknown uncertain parameter {name!r}; choose from {sorted(PARAMETERS)}"
+                )
+        if "sensor_noise" in names and "sn" not in components_of(self.variant):
+            raise UncertaintyError(
+                f"sensor_noise has no effect on variant {self.variant} (no sensor noise)"
+            )
+
+    def evaluate(self, params: Mapping[str, float], model: Any):
+        """``(variant diagram, grid)`` of the model with the parameters applied."""
+        self.check(list(params))
+        if "truss_modulus" in params:
+            model = _regenerate(model, truss_modulus=float(params["truss_modulus"]))
+        full = model.full.copy()
+        if "modal_damping" in params:
+            plant = full.block("plant")
+            _require(plant, "zeta")
+            full.replace(plant.with_parameters(zeta=float(params["modal_damping"])))
+        if "sensor_noise" in params:
+            full.replace(full.block("sn").with_parameters(level=float(params["sensor_noise"])))
+        if "wheel_speed_max_rpm" in params:
+            full.replace(_rwa(model, float(params["wheel_speed_max_rpm"])))
+        regrid = bool(set(params) - {"sensor_noise"})
+        grid = (
+            frequency_grid(full, points_per_bandwidth=model.options.points_per_bandwidth)
+            if regrid
+            else model.grid
+        )
+        return select_variant(full, self.variant), grid
+
+    def __call__(self, params: Mapping[str, float], model: Any) -> dict[str, float]:
+        """RMS of each output, SI units."""
+        diagram, grid = self.evaluate(params, model)
+        perf = analyze(diagram, grid)
+        return dict(zip(perf.output_names, map(float, perf.rms), strict=True))
+
+    def gradient(self, params: Mapping[str, float], model: Any) -> dict[str, dict[str, float]]:
+        """d RMS / d parameter at ``params``: analytic where possible, else central differences."""
+        diagram, grid = self.evaluate(params, model)
+        analytic = [p for p in params if p in _ANALYTIC]
+        grad: dict[str, dict[str, float]] = {o: {} for o in OUTPUTS}
+        if analytic:
+            g = rms_gradient(diagram, [_ANALYTIC[p] for p in analytic], grid)
+            for i, out in enumerate(g.output_names):
+                for k, p in enumerate(analytic):
+                    grad[out][p] = float(g.d_rms[i, k])
+        for p in params:
+            if p in _ANALYTIC:
+                continue
+            h = FD_RELATIVE_STEP * abs(float(params[p]))
+            up = self({**params, p: params[p] + h}, model)
+            down = self({**params, p: params[p] - h}, model)
+            for out in grad:
+                grad[out][p] = (up[out] - down[out]) / (2 * h)
+        return grad
+
+
+def _require(block: Any, parameter: str) -> None:
+    if parameter not in block.parameters:
+        raise UncertaintyError(
+            f"block {block.name!r} has no parameter {parameter!r} (it has "
+            f"{sorted(block.parameters)}); per-mode damping cannot be perturbed uniformly"
+        )
+
+
+def _rwa(model: Any, hi_rpm: float):
+    from models.disturbances.assembly import WheelAssembly
+    from models.disturbances.broadband import SpeedRange
+    from models.disturbances.rwa import rwa_source
+    from tpf_sci.simulation import band_limited
+
+    c = model.constants
+    if not hi_rpm > c.wheel_speed_min_rpm:
+        raise UncertaintyError(
+            f"wheel_speed_max_rpm must exceed wheel_speed_min_rpm = {c.wheel_speed_min_rpm}, "
+            f"got {hi_rpm}"
+        )
+    assembly = WheelAssembly(
+        speeds=SpeedRange(c.wheel_speed_min_rpm, hi_rpm), wheel_mass_kg=c.wheel_mass
+    )
+    rwa = rwa_source("rwa", assembly, options=None, reference=None)
+    return band_limited(rwa, c.f_max_hz) if model.options.disturbance_band_limit else rwa
+
+
+def _regenerate(model: Any, truss_modulus: float):
+    from tpf_sci.simulation import build_model
+
+    if not (math.isfinite(truss_modulus) and truss_modulus > 0):
+        raise UncertaintyError(f"truss_modulus must be finite and > 0, got {truss_modulus}")
+    with tempfile.TemporaryDirectory(prefix="tpf_uq_fe_") as tmp:
+        return build_model(
+            model.design.replace(truss_modulus=truss_modulus),
+            model.constants,
+            cmatrix=model.cmatrix,
+            options=model.options,
+            cache_dir=tmp,
+        )
+
+
+def model_fingerprint(model: Any) -> str:
+    """Identity of a `TPFModel` for study keys: FE key, Cmatrix, vectors and options."""
+    return fingerprint(
+        {
+            "fe": model.solution.key,
+            "cmatrix": np.asarray(model.cmatrix.matrix, dtype=float),
+            "design": model.design,
+            "constants": model.constants,
+            "options": repr(model.options),
+            "grid": np.asarray(model.grid.f_hz, dtype=float),
+        }
+    )
+
+
+@dataclass(frozen=True)
+class UncertaintyReport:
+    """Monte Carlo and first-order results with the probability of meeting each requirement.
+
+    Attributes
+    ----------
+    variant : str
+    monte_carlo : MonteCarloResult
+    first_order : FirstOrderResult or None
+    requirements : dict of str to float
+        RMS requirement per output, SI.
+    probability : dict of str to ProbabilityEstimate
+        Monte Carlo probability of meeting each requirement, and ``"all"`` (every output at once).
+    """
+
+    variant: str
+    monte_carlo: MonteCarloResult
+    first_order: FirstOrderResult | None
+    requirements: dict[str, float]
+    probability: dict[str, ProbabilityEstimate]
+
+    def agreement(self) -> dict[str, tuple[float, float]]:
+        """Per output, (FO mean / MC mean - 1, FO std / MC std - 1)."""
+        if self.first_order is None:
+            return {}
+        mc_mean, mc_std = self.monte_carlo.mean(), self.monte_carlo.std()
+        return {
+            o: (
+                self.first_order.mean[o] / float(mc_mean[o]) - 1.0,
+                self.first_order.std[o] / float(mc_std[o]) - 1.0 if mc_std[o] > 0 else math.nan,
+            )
+            for o in OUTPUTS
+        }
+
+    def to_json(self) -> dict:
+        """Plain-data form (SI units)."""
+        mc_mean, mc_std = self.monte_carlo.mean(), self.monte_carlo.std()
+        fo = self.first_order
+        rows = {}
+        for o in OUTPUTS:
+            p = self.probability[o]
+            rows[o] = {
+                "requirement": self.requirements[o],
+                "mc_mean": float(mc_mean[o]),
+                "mc_std": float(mc_std[o]),
+                "fo_mean": None if fo is None else fo.mean[o],
+                "fo_std": None if fo is None else fo.std[o],
+                "p_meet": p.probability,
+                "p_meet_ci": [p.low, p.high],
+                "fo_p_meet": None
+                if fo is None
+                else fo.probability_of_meeting({o: self.requirements[o]})[o],
+            }
+        allp = self.probability["all"]
+        return {
+            "variant": self.variant,
+            "n_samples": self.monte_carlo.n,
+            "confidence": allp.confidence,
+            "interval": allp.method,
+            "outputs": rows,
+            "p_meet_all": allp.probability,
+            "p_meet_all_ci": [allp.low, allp.high],
+        }
+
+    def text(self) -> str:
+        """A table in thesis units (nm, nrad, um)."""
+        head = (
+            f"Uncertainty of {self.variant}: {self.monte_carlo.n} Monte Carlo samples"
+            f" ({100 * self.probability['all'].confidence:g}% {self.probability['all'].method}"
+            " intervals)"
+        )
+        cols = f"{'output':8} {'req':>8} {'MC mean':>9} {'MC std':>9} {'FO mean':>9} {'FO std':>9}"
+        lines = [head, cols + f" {'P(meet) [CI]':>24} {'FO P':>6}"]
+        data = self.to_json()["outputs"]
+        for o in OUTPUTS:
+            r, s = data[o], _scale(o)
+            fo = [
+                f"{r[k] * s:9.4g}" if r[k] is not None else f"{'-':>9}"
+                for k in ("fo_mean", "fo_std")
+            ]
+            fop = f"{r['fo_p_meet']:6.3f}" if r["fo_p_meet"] is not None else f"{'-':>6}"
+            lines.append(
+                f"{o:8} {r['requirement'] * s:8.4g} {r['mc_mean'] * s:9.4g} "
+                f"{r['mc_std'] * s:9.4g} {fo[0]} {fo[1]} "
+                f"{r['p_meet']:8.3f} [{r['p_meet_ci'][0]:.3f}, {r['p_meet_ci'][1]:.3f}] {fop}"
+            )
+        lines.append(f"all outputs: P(meet) = {self.probability['all']}")
+        lines.append("units: OPD and DBS in nm and um, DWT in nrad")
+        return "\n".join(lines)
+
+
+def _scale(output: str) -> float:
+    return {"OPD": 1e9, "DWT": 1e9, "DBS": 1e6}[output[:3]]
+
+
+def run_uncertainty(
+    distributions: Mapping[str, Distribution],
+    n_samples: int,
+    *,
+    model: Any = None,
+    design: DesignVector | None = None,
+    constants: ConstantsVector | None = None,
+    variant: str = DEFAULT_VARIANT,
+    seed: int = 0,
+    method: str = "random",
+    backend: Backend | None = None,
+    store_dir: str | None = None,
+    chunk_size: int = 4,
+    with_first_order: bool = True,
+    confidence: float = 0.95,
+    interval: str = "wilson",
+    progress: bool | None = None,
+    cache_dir: str | None = None,
+    points_per_bandwidth: float | None = None,
+) -> UncertaintyReport:
+    """Monte Carlo (and first-order) uncertainty of every RMS output of one variant.
+
+    Parameters
+    ----------
+    distributions : mapping of parameter name to Distribution
+        Keys from `PARAMETERS`.
+    n_samples : int
+        Monte Carlo sample count.
+    model : TPFModel, optional
+        The nominal model; built from ``design``, ``constants`` (and ``points_per_bandwidth``,
+        ``cache_dir``) when not given.
+    variant, seed, method, backend, store_dir, chunk_size, progress :
+        See `blocks.uncertainty.monte_carlo` (``store_dir`` makes the study resumable).
+    with_first_order : bool
+        Also propagate to first order with the gradients at the parameter means.
+    confidence, interval :
+        Confidence level and interval (``"wilson"`` or ``"clopper-pearson"``) of the
+        probabilities of meeting the requirements.
+    """
+    func = TPFUncertaintyModel(variant)
+    func.check(list(distributions))
+    if model is None:
+        from tpf_sci.simulation import SimulationOptions, build_model
+
+        opts = (
+            SimulationOptions()
+            if points_per_bandwidth is None
+            else SimulationOptions(points_per_bandwidth=points_per_bandwidth)
+        )
+        model = build_model(design, constants, options=opts, cache_dir=cache_dir)
+    mc = monte_carlo(
+        func,
+        distributions,
+        n_samples,
+        shared=model,
+        seed=seed,
+        method=method,
+        backend=backend,
+        store_dir=store_dir,
+        chunk_size=chunk_size,
+        progress=progress,
+        shared_fingerprint=model_fingerprint(model),
+    )
+    fo = (
+        first_order(func, distributions, gradient=func.gradient, shared=model)
+        if (with_first_order)
+        else None
+    )
+    reqs = requirements(model.constants)
+    prob = mc.probability_of_meeting(reqs, confidence, interval)
+    ratio = np.max([mc.outputs[o] / reqs[o] for o in OUTPUTS], axis=0)
+    prob["all"] = probability_of_meeting(ratio, 1.0, confidence, interval)
+    return UncertaintyReport(variant, mc, fo, reqs, prob)
+
+
+# ---------------------------------------------------------------------------------------------
+# command line
+
+
+def add_uncertainty_parser(subparsers: Any, parents: Sequence[argparse.ArgumentParser] = ()):
+    """Register ``uncertainty`` on an argparse subparsers object; returns the subparser.
+
+    Arguments: ``--param NAME=KIND:A,B[,C]`` (repeatable; NAME from `PARAMETERS`, KIND normal,
+    uniform, lognormal or triangular; default ``modal_damping=lognormal:<nominal>,0.3`` and
+    ``sensor_noise=uniform:0.5,1.5``), ``--variant`` (default `DEFAULT_VARIANT`), ``--samples``
+    (50), ``--seed`` (0), ``--method random|lhs``, ``--backend serial|processes[:N]|dask[:N]|
+    tcp://host:port``, ``--store DIR`` (resumable chunk files), ``--chunk-size`` (4),
+    ``--confidence`` (0.95), ``--interval wilson|clopper-pearson``, ``--no-first-order``,
+    ``--points-per-bandwidth`` (grid density, default the simulation's), ``--json``,
+    ``--no-progress``; and, unless given through ``parents``, ``--design FILE.toml``,
+    ``--cache DIR``, ``--quiet``. Sets ``func=uncertainty_main``.
+    """
+    p = subparsers.add_parser(
+        "uncertainty",
+        parents=list(parents),
+        help="Monte Carlo and first-order uncertainty of the RMS outputs, P(meet requirement)",
+    )
+    own = {a.dest for parent in parents for a in parent._actions}
+    if "design" not in own:
+        p.add_argument("--design", metavar="FILE.toml", help="design/constants overrides")
+    if "cache" not in own:
+        p.add_argument("--cache", metavar="DIR", help="FE cache directory")
+    if "quiet" not in own:
+        p.add_argument("--quiet", action="store_true", help="no progress messages")
+    p.add_argument("--param", action="append", default=[], metavar="NAME=KIND:A,B",
+                   help=f"uncertain parameter, one of {sorted(PARAMETERS)}")  # fmt: skip
+    p.add_argument("--variant", default=DEFAULT_VARIANT, help="model variant (Table 7.3)")
+    p.add_argument("--samples", type=int, default=50, help="Monte Carlo samples")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--method", choices=("random", "lhs"), default="random")
+    p.add_argument("--backend", default="serial", help="serial, processes[:N], dask[:N], tcp://..")
+    p.add_argument("--store", metavar="DIR", help="store chunks here; rerun to resume")
+    p.add_argument("--chunk-size", type=int, default=4)
+    p.add_argument("--confidence", type=float, default=0.95)
+    p.add_argument("--interval", choices=("wilson", "clopper-pearson"), default="wilson")
+    p.add_argument("--no-first-order", action="store_true")
+    p.add_argument("--points-per-bandwidth", type=float, default=None)
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=uncertainty_main)
+    return p
+
+
+def parse_params(specs: Sequence[str], constants: ConstantsVector) -> dict[str, Distribution]:
+    """``NAME=KIND:A,B`` specifications -> distributions (defaults when none given)."""
+    if not specs:
+        specs = [f"modal_damping=lognormal:{constants.modal_damping},0.3",
+                 "sensor_noise=uniform:0.5,1.5"]  # fmt: skip
+    out = {}
+    for spec in specs:
+        name, sep, dist = spec.partition("=")
+        name = name.strip()
+        if not sep or not name:
+            raise UncertaintyError(f"--param must be NAME=KIND:A,B, got {spec!r}")
+        if name not in PARAMETERS:
+            raise UncertaintyError(
+                f"unknown uncertain parameter {name!r}; choose from {sorted(PARAMETERS)}"
+            )
+        if name in out:
+            raise UncertaintyError(f"parameter {name!r} given twice")
+        out[name] = parse_distribution(dist)
+    return out
+
+
+def uncertainty_main(args: argparse.Namespace) -> None:
+    """Run the ``uncertainty`` subcommand (arguments: see `add_uncertainty_parser`)."""
+    from tpf_sci.design import load_design
+
+    design, constants = (
+        load_design(args.design) if args.design else (DesignVector(), ConstantsVector())
+    )
+    if args.samples < 2:
+        raise UncertaintyError(f"--samples must be >= 2, got {args.samples}")
+    dists = parse_params(args.param, constants)
+    backend = make_backend(args.backend)
+    try:
+        report = run_uncertainty(
+            dists,
+            args.samples,
+            design=design,
+            constants=constants,
+            variant=args.variant,
+            seed=args.seed,
+            method=args.method,
+            backend=backend,
+            store_dir=args.store,
+            chunk_size=args.chunk_size,
+            with_first_order=not args.no_first_order,
+            confidence=args.confidence,
+            interval=args.interval,
+            progress=False if (args.no_progress or args.quiet) else None,
+            cache_dir=args.cache,
+            points_per_bandwidth=args.points_per_bandwidth,
+        )
+    finally:
+        backend.close()
+    print(json.dumps(report.to_json(), indent=2) if args.json else report.text())
