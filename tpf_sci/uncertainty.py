@@ -140,7 +140,7 @@ class TPFUncertaintyModel:
     def __call__(self, params: Mapping[str, float], model: Any) -> dict[str, float]:
         """RMS of each output, SI units."""
         diagram, grid = self.evaluate(params, model)
-        perf = analyze(diagram, grid)
+        perf = analyze(diagram, grid, modal=False)
         return dict(zip(perf.output_names, map(float, perf.rms), strict=True))
 
     def gradient(self, params: Mapping[str, float], model: Any) -> dict[str, dict[str, float]]:
