@@ -1,0 +1,60 @@
+"""Execute every notebook in notebooks/ top to bottom in fast mode, so none of them rots.
+
+Each notebook runs in a fresh kernel of this interpreter (a kernelspec resolved from
+``sys.executable`` is written to a temporary Jupyter path, so no installed kernel is needed), with
+``TPF_SCI_FAST=1`` (`tpf_sci.presets`), the working directory and the FE cache in a temporary
+directory, and the Agg matplotlib backend. A failing cell fails the test named after its notebook.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import nbformat
+import pytest
+from ipykernel.kernelspec import write_kernel_spec
+from nbclient import NotebookClient
+
+NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("*.ipynb"))
+KERNEL = "tpf-sci-test"
+CELL_TIMEOUT_S = 300
+
+
+@pytest.fixture(scope="module")
+def jupyter_dirs(tmp_path_factory):
+    """A Jupyter data dir with a kernelspec for this interpreter, and a shared FE cache."""
+    root = tmp_path_factory.mktemp("jupyter")
+    write_kernel_spec(path=str(root / "kernels" / KERNEL), overrides={"display_name": KERNEL})
+    spec = (root / "kernels" / KERNEL / "kernel.json").read_text()
+    assert sys.executable in spec.replace("\\\\", "\\")
+    return root, tmp_path_factory.mktemp("tpf_cache")
+
+
+def test_notebooks_found():
+    assert len(NOTEBOOKS) >= 6, NOTEBOOKS
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
+def test_notebook_executes(path, jupyter_dirs, tmp_path, monkeypatch):
+    jupyter_path, cache = jupyter_dirs
+    monkeypatch.setenv("JUPYTER_PATH", str(jupyter_path))
+    monkeypatch.setenv("TPF_SCI_FAST", "1")
+    monkeypatch.setenv("TPF_SCI_CACHE", str(cache))
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    monkeypatch.setenv("IPYTHONDIR", str(tmp_path / "ipython"))
+    nb = nbformat.read(path, as_version=4)
+    assert all(not c.get("outputs") for c in nb.cells if c.cell_type == "code"), (
+        f"{path.name} is stored with outputs; clear them before committing"
+    )
+    client = NotebookClient(
+        nb,
+        kernel_name=KERNEL,
+        timeout=CELL_TIMEOUT_S,
+        resources={"metadata": {"path": str(tmp_path)}},
+    )
+    client.execute()
+    errors = [
+        o for c in nb.cells if c.cell_type == "code" for o in c.outputs if o.output_type == "error"
+    ]
+    assert not errors
