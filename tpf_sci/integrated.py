@@ -125,8 +125,11 @@ class IntegratedOptions:
     acs_damping : float
         Closed-loop damping ratio of the attitude loop (default 0.7; not in the thesis).
     acs_rolloff_factor : float
-        Derivative roll-off of the PD controller, a multiple of its bandwidth (default 10; see
+        Roll-off corner of the PD controller, a multiple of its bandwidth (default 10; see
         DESIGN.md "ACS derivative roll-off").
+    acs_rolloff_order : int
+        Order of the PD roll-off, 1 (proper: a residual high-frequency torsional stiffness at
+        the bus) or 2 (default: strictly proper); see `models.control.AttitudeController`.
     sensor_noise_corner_hz : float or None
         Corner of the sensor-noise low-pass, Hz; None (default) ties it to the optical-control
         bandwidth as thesis 5.2 does.
@@ -135,6 +138,7 @@ class IntegratedOptions:
     acs_through_isolator: bool = True
     acs_damping: float = 0.7
     acs_rolloff_factor: float = 10.0
+    acs_rolloff_order: int = 2
     sensor_noise_corner_hz: float | None = None
 
 
@@ -183,6 +187,7 @@ def build_integrated(
     d.add(OpticalControl("oc", performance_port("u"), performance_port("y"), oc_bandwidth_hz))
     d.add(AttitudeController(
         "acs", inertia, acs_bandwidth_hz, options.acs_damping, options.acs_rolloff_factor,
+        options.acs_rolloff_order,
         (Port("theta", ("rx", "ry", "rz"), "rad"), torque),
     ))  # fmt: skip
     rwa_out = f"{rwa.name}.{rwa.outputs[0].name}"

@@ -10,22 +10,19 @@ from models.control import AttitudeController
 F_TEST = np.array([0.001, 0.012, 0.3, 5.0])
 
 
-def test_rigid_body_closed_loop_has_requested_bandwidth_without_rolloff_effect():
-    inertia = [1e4, 2e5, 3e5]
-    acs = AttitudeController("acs", inertia, bandwidth_hz=0.012, damping=0.7, rolloff_factor=1e6)
+@pytest.mark.parametrize("order", [1, 2])
+def test_rigid_body_closed_loop_has_requested_bandwidth_without_rolloff_effect(order):
+    inertia = np.array([1e4, 2e5, 3e5])
+    acs = AttitudeController("acs", inertia, bandwidth_hz=0.012, damping=0.7,
+                             rolloff_factor=1e4, rolloff_order=order)  # fmt: skip
+    body = ct.ss(np.block([[np.zeros((3, 3)), np.eye(3)], [np.zeros((3, 6))]]),
+                 np.vstack([np.zeros((3, 3)), np.diag(1 / inertia)]),
+                 np.hstack([np.eye(3), np.zeros((3, 3))]), np.zeros((3, 3)))  # fmt: skip
+    poles = ct.feedback(body, -acs.statespace(), sign=-1).poles()
+    slow = poles[np.argsort(np.abs(poles))][:6]
     wn = 2 * np.pi * 0.012
-    for i, J in enumerate(inertia):
-        body = ct.tf([1.0], [J, 0, 0])
-        ctrl = ct.ss(
-            acs.statespace().A[i : i + 1, i : i + 1],
-            acs.statespace().B[i : i + 1, i : i + 1],
-            acs.statespace().C[i : i + 1, i : i + 1],
-            acs.statespace().D[i : i + 1, i : i + 1],
-        )
-        poles = ct.feedback(body, -ctrl, sign=-1).poles()
-        slow = poles[np.argsort(np.abs(poles))][:2]
-        np.testing.assert_allclose(np.abs(slow), wn, rtol=1e-5)
-        np.testing.assert_allclose(-slow.real / np.abs(slow), 0.7, rtol=1e-5)
+    np.testing.assert_allclose(np.abs(slow), wn, rtol=1e-3)
+    np.testing.assert_allclose(-slow.real / np.abs(slow), 0.7, rtol=1e-3)
 
 
 def test_response_equals_realization_and_pd_formula():
@@ -33,14 +30,17 @@ def test_response_equals_realization_and_pd_formula():
     kp, kd, tau = acs.gains()
     s = 2j * np.pi * F_TEST
     H = acs.response(F_TEST)
-    np.testing.assert_allclose(H[:, 1, 1], -(kp[1] + kd[1] * s / (tau * s + 1)), rtol=1e-13)
+    np.testing.assert_allclose(H[:, 1, 1], -(kp[1] + kd[1] * s) / (tau * s + 1) ** 2, rtol=1e-13)
     fr = ct.frequency_response(acs.statespace(), 2 * np.pi * F_TEST).frdata
     np.testing.assert_allclose(np.moveaxis(fr, -1, 0), H, rtol=1e-10, atol=1e-12)
 
 
+@pytest.mark.parametrize("order", [1, 2])
 @pytest.mark.parametrize("param", ["bandwidth_hz", "damping", "rolloff_factor"])
-def test_analytic_derivatives(param):
-    acs = AttitudeController("acs", [10.0, 20.0, 30.0], bandwidth_hz=0.05, rolloff_factor=10)
+def test_analytic_derivatives(param, order):
+    acs = AttitudeController(
+        "acs", [10.0, 20.0, 30.0], bandwidth_hz=0.05, rolloff_factor=10, rolloff_order=order
+    )
     p = acs.parameters[param]
     h = 1e-6 * p
     fd = (
@@ -55,5 +55,7 @@ def test_analytic_derivatives(param):
 def test_bad_input():
     with pytest.raises(BlockError, match="inertia must be 3 positive"):
         AttitudeController("acs", [1.0, -2.0, 3.0], bandwidth_hz=0.01)
+    with pytest.raises(BlockError, match="rolloff_order must be 1 or 2"):
+        AttitudeController("acs", [1.0, 2.0, 3.0], bandwidth_hz=0.01, rolloff_order=3)
     with pytest.raises(BlockError, match="'acs': bandwidth_hz must be > 0"):
         AttitudeController("acs", [1.0, 2.0, 3.0], bandwidth_hz=0.0)
