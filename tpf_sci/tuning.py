@@ -27,16 +27,16 @@ import numpy as np
 import scipy.linalg
 import scipy.optimize
 
-from blocks import Block, BlockError, Port
+from blocks import Block, BlockError
 from blocks.performance import analyze
 from blocks.sensitivity import rms_gradient
 from blocks.spectra import check_frequencies
 from tpf_sci.integrated import OUTPUTS, select_variant
 
 __all__ = [
+    "TunedModalPlant",
     "TuningError",
     "TuningResult",
-    "TunedModalPlant",
     "candidate_truss_nodes",
     "reanalysed_frequencies_hz",
     "tune_masses",
@@ -331,7 +331,7 @@ def tune_masses(
                 "fun": lambda m: total_mass - m.sum(),
                 "jac": lambda m: -np.ones_like(m),
             }
-        ],  # fmt: skip
+        ],
         options={"maxiter": max_iterations},
     )
     masses = np.clip(res.x, 0.0, None)
