@@ -1,0 +1,53 @@
+"""The tpf-sci command line: bad input gives one line and exit status 2."""
+
+import subprocess
+import sys
+
+import pytest
+
+from tpf_sci.cli import main
+
+
+def _run(args, capsys):
+    status = main(args)
+    captured = capsys.readouterr()
+    return status, captured.out, captured.err
+
+
+@pytest.mark.parametrize(
+    ("toml", "needle"),
+    [
+        ("[design]\nno_such_field = 3\n", "unknown field design.no_such_field"),
+        ("[design\nn_bays = 3\n", "malformed TOML"),
+        ("[design]\nn_bays = 0\n", "design.n_bays must be an integer"),
+        ("[design]\nelement_radius = -1.0\n", "element_radius[0] must be finite and > 0"),
+        ("[other]\nx = 1\n", "unknown table(s) ['other']"),
+    ],
+)
+def test_bad_design_file_is_one_line(tmp_path, capsys, toml, needle):
+    path = tmp_path / "design.toml"
+    path.write_text(toml)
+    status, _out, err = _run(["mass", "--design", str(path), "--quiet"], capsys)
+    assert status == 2
+    assert needle in err
+    assert len(err.strip().splitlines()) == 1
+    assert "Traceback" not in err
+
+
+def test_unknown_variant_is_one_line(capsys):
+    status, _, err = _run(["table", "--variants", "CL_FOO", "--quiet"], capsys)
+    assert status == 2
+    assert "unknown model variant 'CL_FOO'" in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_missing_design_file(capsys):
+    status, _, err = _run(["modes", "--design", "/nonexistent/x.toml", "--quiet"], capsys)
+    assert status == 2 and "cannot read" in err
+
+
+def test_entry_point_usage_error_exits_nonzero():
+    proc = subprocess.run([sys.executable, "-m", "tpf_sci.cli", "bogus-command"],
+                          capture_output=True, text=True)  # fmt: skip
+    assert proc.returncode == 2
+    assert "invalid choice" in proc.stderr
