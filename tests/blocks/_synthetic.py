@@ -165,9 +165,15 @@ def flexible_loop(
     d.export_input("iso.u", prefix="")
     d.export_output("oc.p", prefix="")
     if acs:
+        # first-order roll-off: the PD is then positive real, so the collocated loop is stable
+        # for any gain (the default second-order roll-off is not, and destabilises 20-30 Hz modes)
         d.add(
             AttitudeController(
-                "acs", [inertia, inertia, 1.5 * inertia], acs_bandwidth_hz, ports=(ATTITUDE, TORQUE)
+                "acs",
+                [inertia, inertia, 1.5 * inertia],
+                acs_bandwidth_hz,
+                rolloff_order=1,
+                ports=(ATTITUDE, TORQUE),
             )
         )
         d.add(GainBlock("act", np.eye(3), [TORQUE], [TORQUE]))
