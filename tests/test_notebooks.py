@@ -16,6 +16,10 @@ import pytest
 from ipykernel.kernelspec import write_kernel_spec
 from nbclient import NotebookClient
 
+from tpf_sci.design import ConstantsVector
+from tpf_sci.presets import FAST_ENV, fast_mode, notebook_constants, notebook_options
+from tpf_sci.simulation import SimulationOptions
+
 NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("*.ipynb"))
 KERNEL = "tpf-sci-test"
 CELL_TIMEOUT_S = 300
@@ -29,6 +33,32 @@ def jupyter_dirs(tmp_path_factory):
     spec = (root / "kernels" / KERNEL / "kernel.json").read_text()
     assert sys.executable in spec.replace("\\\\", "\\")
     return root, tmp_path_factory.mktemp("tpf_cache")
+
+
+@pytest.mark.parametrize("value", ["1", "true", " Yes ", "ON"])
+def test_fast_mode_on(value, monkeypatch):
+    monkeypatch.setenv(FAST_ENV, value)
+    assert fast_mode()
+    assert notebook_constants() == ConstantsVector().replace(f_max_hz=30.0)
+    assert notebook_options().points_per_bandwidth < SimulationOptions().points_per_bandwidth
+    assert notebook_options(points_per_bandwidth=2.0).points_per_bandwidth == 2.0
+
+
+@pytest.mark.parametrize("value", [None, "", "0", "false", "off"])
+def test_fast_mode_off_gives_the_nominal_setup(value, monkeypatch):
+    if value is None:
+        monkeypatch.delenv(FAST_ENV, raising=False)
+    else:
+        monkeypatch.setenv(FAST_ENV, value)
+    assert not fast_mode()
+    assert notebook_constants() == ConstantsVector()
+    assert notebook_options() == SimulationOptions()
+
+
+def test_fast_mode_rejects_other_values(monkeypatch):
+    monkeypatch.setenv(FAST_ENV, "fast")
+    with pytest.raises(ValueError, match=FAST_ENV):
+        notebook_constants()
 
 
 def test_notebooks_found():

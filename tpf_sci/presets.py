@@ -47,7 +47,7 @@ def fast_mode() -> bool:
     """
     value = os.environ.get(FAST_ENV, "").strip().lower()
     if value not in _TRUE | _FALSE:
-        raise ValueError(f"{FAST_ENV} must be 1 or 0 (or true/false, yes/no, on/off), got {value!r}")
+        raise ValueError(f"{FAST_ENV} must be 1 or 0 (true/false, yes/no, on/off), got {value!r}")
     return value in _TRUE
 
 
