@@ -19,6 +19,7 @@ frequency barely moves) and the Cmatrix (optics do not depend on the added masse
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -192,6 +193,13 @@ class TunedModalPlant(Block):
         return A, B, C, np.zeros((self.n_outputs, self.n_inputs))
 
 
+def _check_start(x0: Sequence[float], n: int) -> np.ndarray:
+    x = np.asarray(x0, dtype=float)
+    if x.shape != (n,) or not np.all(np.isfinite(x)) or np.any(x < 0):
+        raise TuningError(f"x0 must be {n} finite masses >= 0, got {x0!r}")
+    return x
+
+
 def reanalysed_frequencies_hz(plant: Any, nodes: Sequence[int], masses: Sequence[float]):
     """Modal frequencies (Hz) with point masses, by the reduced-basis reanalysis."""
     return TunedModalPlant(plant, nodes, masses).natural_frequencies_hz
@@ -270,6 +278,7 @@ def tune_masses(
     variant: str = "CL_ISO_ACS_SN_OC",
     weights: Mapping[str, float] | None = None,
     max_iterations: int = 50,
+    x0: Sequence[float] | None = None,
 ) -> TuningResult:
     """Masses at ``nodes`` (sum <= ``total_mass``) minimising the weighted RMS, by SLSQP.
 
@@ -287,6 +296,9 @@ def tune_masses(
         ``w_o`` (>= 0); default 1 for the three OPD outputs, 0 for the others.
     max_iterations : int
         SLSQP iteration limit.
+    x0 : sequence of float, optional
+        Starting masses, kg (default 0: the nominal design). The best feasible point evaluated
+        is returned, so the result is never worse than the start.
     """
     if not (isinstance(total_mass, int | float) and np.isfinite(total_mass) and total_mass > 0):
         raise TuningError(f"total_mass must be finite and > 0 kg, got {total_mass!r}")
@@ -308,6 +320,7 @@ def tune_masses(
     rms0 = dict(zip(base.output_names, map(float, base.rms), strict=True))
     w = np.array([weights[o] / rms0[o] for o in names])
     count = [0]
+    best = {"J": math.inf, "m": np.zeros(len(tuned.nodes))}
 
     def diagram_at(m: np.ndarray):
         d = diagram.copy()
@@ -316,12 +329,16 @@ def tune_masses(
 
     def objective(m: np.ndarray) -> tuple[float, np.ndarray]:
         count[0] += 1
-        g = rms_gradient(diagram_at(np.maximum(m, 0.0)), params, model.grid, outputs=names)
-        return float(w @ g.rms), w @ g.d_rms
+        m = np.maximum(m, 0.0)
+        g = rms_gradient(diagram_at(m), params, model.grid, outputs=names)
+        J = float(w @ g.rms)
+        if J < best["J"] and m.sum() <= total_mass * (1 + 1e-12):
+            best.update(J=J, m=m.copy())
+        return J, w @ g.d_rms
 
     res = scipy.optimize.minimize(
         objective,
-        np.full(len(tuned.nodes), 0.5 * total_mass / len(tuned.nodes)),
+        np.zeros(len(tuned.nodes)) if x0 is None else _check_start(x0, len(tuned.nodes)),
         jac=True,
         method="SLSQP",
         bounds=[(0.0, total_mass)] * len(tuned.nodes),
@@ -334,7 +351,7 @@ def tune_masses(
         ],
         options={"maxiter": max_iterations},
     )
-    masses = np.clip(res.x, 0.0, None)
+    masses = best["m"]
     final = diagram_at(masses)
     perf = analyze(final, model.grid, modal=False)
     rms1 = dict(zip(perf.output_names, map(float, perf.rms), strict=True))
