@@ -1,0 +1,186 @@
+"""Eigenvalue and mode-shape derivatives of ``K phi = lambda M phi`` (Nelson's method, bordered form).
+
+For a simple eigenpair ``(lambda_k, phi_k)`` with ``phi_k^T M phi_k = 1`` and matrix derivatives
+``dK, dM`` with respect to a parameter ``p``::
+
+    d lambda_k = phi_k^T (dK - lambda_k dM) phi_k
+    [K - lambda_k M   -M phi_k] [d phi_k ]   [-(dK - lambda_k dM) phi_k]
+    [-(M phi_k)^T        0    ] [d lambda] = [ 1/2 phi_k^T dM phi_k    ]
+
+The bordered matrix is nonsingular exactly when ``lambda_k`` is simple; its solution is Nelson's
+derivative with the normalisation kept (``d(phi^T M phi) = 0``) and needs no other mode, so it
+is exact for a truncated modal set. One sparse LU per mode serves every parameter.
+
+Rigid-body modes (the first ``n_rigid``, ``lambda = 0``): a parameter that keeps rigid motions
+strain-free (``dK Phi_r = 0``: any stiffness of a free structure) leaves them at zero frequency,
+and the derivative of the (degenerate) rigid basis is taken as
+``d Phi_r = -1/2 Phi_r (Phi_r^T dM Phi_r)``, which keeps ``Phi_r^T M Phi_r = I`` and the rigid
+subspace; only the projector ``Phi_r Phi_r^T`` is physical, and its derivative is exact.
+
+Matrix derivatives: `matrix_derivatives` differentiates any assembly ``p -> (K, M)`` by central
+differences, which is exact up to rounding for matrices linear or quadratic in ``p`` (moduli,
+densities, a rod's area) and second-order accurate otherwise (``r^4`` of bending inertia:
+relative error ``(h/p)^2``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from models.structure.errors import FEError
+
+__all__ = ["ModalSensitivity", "matrix_derivatives", "modal_sensitivities"]
+
+Matrix = sp.spmatrix | np.ndarray
+
+
+@dataclass(frozen=True)
+class ModalSensitivity:
+    """Derivatives of the modes with respect to one parameter.
+
+    Attributes
+    ----------
+    d_eigenvalues : (n_modes,) d lambda / dp, (rad/s)^2 per parameter unit; 0 for rigid modes
+    d_shapes : (n_dof, n_modes) d phi / dp in the space of the given shapes
+    eigenvalues : (n_modes,) the nominal lambda = omega^2
+    """
+
+    d_eigenvalues: np.ndarray
+    d_shapes: np.ndarray
+    eigenvalues: np.ndarray
+
+    @property
+    def d_omega(self) -> np.ndarray:
+        """d omega / dp, rad/s per parameter unit (0 for rigid modes)."""
+        omega = np.sqrt(np.maximum(self.eigenvalues, 0.0))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(omega > 0, self.d_eigenvalues / (2 * omega), 0.0)
+
+    @property
+    def d_frequencies_hz(self) -> np.ndarray:
+        """d f / dp, Hz per parameter unit."""
+        return self.d_omega / (2 * np.pi)
+
+
+def _sparse(A: Matrix | None, n: int) -> sp.csc_matrix:
+    if A is None:
+        return sp.csc_matrix((n, n))
+    A = sp.csc_matrix(A)
+    if A.shape != (n, n):
+        raise FEError(f"matrix derivative has shape {A.shape}, expected {(n, n)}")
+    return A
+
+
+def modal_sensitivities(
+    K: Matrix,
+    M: Matrix,
+    dK: Matrix | None | Sequence[Matrix | None],
+    dM: Matrix | None | Sequence[Matrix | None],
+    eigenvalues: np.ndarray,
+    shapes: np.ndarray,
+    n_rigid: int = 0,
+    rigid_tol: float = 1e-6,
+) -> list[ModalSensitivity]:
+    """Exact derivatives of the given eigenpairs for one or more parameters.
+
+    Parameters
+    ----------
+    K, M : (n, n) sparse or dense, symmetric
+        Stiffness and mass in the space of ``shapes`` (e.g. after constraint reduction).
+    dK, dM : matrix, None (zero), or a sequence of them (one per parameter, same length)
+        Derivatives of K and M with respect to each parameter.
+    eigenvalues : (m,) lambda = omega^2, rad^2/s^2, ascending; the first ``n_rigid`` are rigid
+    shapes : (n, m) M-normalised eigenvectors
+    n_rigid : int
+        Number of leading rigid-body modes.
+    rigid_tol : float
+        Largest accepted ``|dK Phi_r| / |dK|`` (a parameter that strains rigid motions).
+
+    Returns
+    -------
+    list of ModalSensitivity, one per parameter.
+
+    Raises
+    ------
+    FEError
+        Shape mismatch, a repeated flexible eigenvalue (singular bordered system), or a
+        parameter that strains the rigid-body modes.
+    """
+    single = not isinstance(dK, list | tuple)
+    dKs = [dK] if single else list(dK)
+    dMs = [dM] if single and not isinstance(dM, list | tuple) else list(dM)  # type: ignore[arg-type]
+    if len(dKs) != len(dMs):
+        raise FEError(f"{len(dKs)} stiffness derivatives but {len(dMs)} mass derivatives")
+    K, M = sp.csc_matrix(K), sp.csc_matrix(M)
+    n = K.shape[0]
+    lam = np.asarray(eigenvalues, float)
+    phi = np.asarray(shapes, float)
+    if phi.shape != (n, lam.size):
+        raise FEError(f"shapes have shape {phi.shape}, expected {(n, lam.size)}")
+    dKs = [_sparse(A, n) for A in dKs]
+    dMs = [_sparse(A, n) for A in dMs]
+    d_lam = np.zeros((len(dKs), lam.size))
+    d_phi = np.zeros((len(dKs), n, lam.size))
+    Mphi = M @ phi
+    for p, (A, B) in enumerate(zip(dKs, dMs, strict=True)):
+        _rigid(A, B, phi[:, :n_rigid], rigid_tol, d_phi[p])
+    for k in range(n_rigid, lam.size):
+        _flexible(K, M, dKs, dMs, lam[k], phi[:, k], Mphi[:, k], k, d_lam[:, k], d_phi[:, :, k])
+    return [ModalSensitivity(d_lam[p], d_phi[p], lam) for p in range(len(dKs))]
+
+
+def _rigid(dK, dM, phi_r: np.ndarray, tol: float, out: np.ndarray) -> None:
+    if phi_r.shape[1] == 0:
+        return
+    strain = np.abs(dK @ phi_r).max(initial=0.0)
+    scale = abs(dK).max() * np.abs(phi_r).max() if dK.nnz else 0.0
+    if scale and strain > tol * scale:
+        raise FEError(
+            f"parameter strains the rigid-body modes (|dK Phi_r| = {strain:.3g}, "
+            f"relative {strain / scale:.3g}): rigid modes would not stay at zero frequency"
+        )
+    out[:, : phi_r.shape[1]] = -0.5 * phi_r @ (phi_r.T @ (dM @ phi_r))
+
+
+def _flexible(K, M, dKs, dMs, lam_k, phi_k, Mphi_k, k, d_lam_k, d_phi_k) -> None:
+    n = K.shape[0]
+    border = sp.csc_matrix(-Mphi_k[:, None])
+    A = sp.bmat([[K - lam_k * M, border], [border.T, None]], format="csc")
+    rhs = np.zeros((n + 1, len(dKs)))
+    for p, (dK, dM) in enumerate(zip(dKs, dMs, strict=True)):
+        F = dK @ phi_k - lam_k * (dM @ phi_k)
+        rhs[:n, p] = -F
+        rhs[n, p] = 0.5 * phi_k @ (dM @ phi_k)
+    try:
+        sol = spla.splu(A).solve(rhs)
+    except RuntimeError as exc:
+        raise FEError(
+            f"mode {k}: bordered system singular (repeated eigenvalue {lam_k:.6g}); "
+            "derivatives of degenerate modes are not unique"
+        ) from exc
+    d_phi_k[:] = sol[:n].T
+    d_lam_k[:] = sol[n]
+
+
+def matrix_derivatives(
+    build: Callable[[float], tuple[Matrix, Matrix]], p: float, rel_step: float = 1e-4
+) -> tuple[sp.csc_matrix, sp.csc_matrix]:
+    """``(dK/dp, dM/dp)`` of an assembly ``build(p) -> (K, M)`` by central differences.
+
+    Exact (up to rounding) when K and M are at most quadratic in ``p``; otherwise the relative
+    error is about ``rel_step^2``. The step is ``rel_step |p|`` (``rel_step`` if p = 0).
+    """
+    h = rel_step * (abs(p) if p != 0 else 1.0)
+    Kp, Mp = build(p + h)
+    Km, Mm = build(p - h)
+    if sp.csc_matrix(Kp).shape != sp.csc_matrix(Km).shape:
+        raise FEError("the assembly changes size with the parameter (topology must be fixed)")
+    return (
+        sp.csc_matrix((sp.csc_matrix(Kp) - sp.csc_matrix(Km)) / (2 * h)),
+        sp.csc_matrix((sp.csc_matrix(Mp) - sp.csc_matrix(Mm)) / (2 * h)),
+    )

@@ -1,0 +1,50 @@
+"""Design trades of the TPF SCI model (thesis 7.2 and 8.2).
+
+* `blocksweep` / `block_trades`: block-parameter sweeps reusing cached block responses, with
+  analytic gradients; isoperformance grids and contour following.
+* `fe`: FE eigen-sensitivities, analytic d(RMS)/d(structural parameter), reduced-basis and
+  full re-analysis.
+* `modulus`: the chapter-8 truss-modulus study.
+* `regeneration`: DesignVector sweeps that rebuild the model (taper), the ``sweep`` command.
+"""
+
+from tpf_sci.trades.block_trades import (
+    BLOCK_FIELDS,
+    ContourPath,
+    IsoGrid,
+    SweepResult,
+    TradeEvaluator,
+    block_sweep,
+    follow_contour,
+    isoperformance_grid,
+    requirement,
+)
+from tpf_sci.trades.blocksweep import BlockSweep, SweepPoint
+from tpf_sci.trades.fe import (
+    FESensitivities,
+    fe_rms_gradient,
+    fe_sensitivities,
+    reanalyze,
+    reduced_basis,
+    reduced_modes,
+    scaled,
+    structural_solution,
+    with_solution,
+)
+from tpf_sci.trades.modulus import ModulusStudy, modulus_study
+from tpf_sci.trades.regeneration import (
+    RegenerationSweep,
+    add_sweep_parser,
+    design_sweep,
+    taper_design,
+    taper_sweep,
+)
+
+__all__ = [
+    "BLOCK_FIELDS", "BlockSweep", "ContourPath", "FESensitivities", "IsoGrid", "ModulusStudy",
+    "RegenerationSweep", "SweepPoint", "SweepResult", "TradeEvaluator", "add_sweep_parser",
+    "block_sweep", "design_sweep", "fe_rms_gradient", "fe_sensitivities", "follow_contour",
+    "isoperformance_grid", "modulus_study", "reanalyze", "reduced_basis", "reduced_modes",
+    "requirement", "scaled", "structural_solution", "taper_design", "taper_sweep",
+    "with_solution",
+]  # fmt: skip

@@ -1,0 +1,327 @@
+"""Structural-parameter trades: FE eigen-sensitivities, d(RMS)/d(parameter), reduced-basis
+re-analysis and full re-analysis of the integrated TPF model (thesis 8.2).
+
+A structural parameter is any numeric `DesignVector` / `ConstantsVector` field that keeps the FE
+topology (``truss_modulus``, ``truss_density``, ``element_radius``, ``mirror_modulus``...). It is
+handled as a *scale factor* ``s`` on the nominal value (vector fields scaled uniformly), so every
+derivative here is per unit relative change, ``d/ds = p d/dp`` at ``s = 1``.
+
+``dK/ds, dM/ds`` come from the assembled, constraint-reduced matrices at ``s = 1 -/+ h``
+(`models.structure.sensitivity.matrix_derivatives`): exact for the moduli and densities, which
+enter linearly (so ``dK/ds`` of the truss modulus is exactly the truss part of K; the mirror and
+mount moduli carry the chapter-7 stiffening factor, which scales with them). A structural change
+reaches three blocks of the diagram: the modal plant (frequencies and shapes), the ACS (its
+bandwidth is ``acs_bandwidth_factor`` times the first flexible mode) and the ACS gains through the
+spacecraft inertia. The "full re-analysis" `reanalyze` rebuilds exactly those from a new FE
+solution (the Cmatrix depends on the optics only) and analyses on a fixed grid, so that its
+finite differences check `fe_rms_gradient`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from blocks import Diagram, FrequencyGrid
+from blocks.performance import PerformanceResult, analyze
+from blocks.sensitivity import GradientResult
+from models.control import AttitudeController
+from models.structure import Modes, assemble, mass_properties, reduce, solve_modes
+from models.structure.modal import modal_transfer
+from models.structure.plant import ModalPlant
+from models.structure.reduced import ReducedBasis
+from models.structure.sensitivity import ModalSensitivity, matrix_derivatives, modal_sensitivities
+from tpf_sci.design import ConstantsVector, DesignError, DesignVector
+from tpf_sci.fe_cache import FESolution, cache_key, fe_solution
+from tpf_sci.layout import CRITICAL_NODES
+from tpf_sci.spacecraft import StructureOptions, build_spacecraft
+
+__all__ = [
+    "FESensitivities",
+    "StructuralMatrices",
+    "fe_rms_gradient",
+    "fe_sensitivities",
+    "plant_and_acs",
+    "reanalyze",
+    "reduced_basis",
+    "reduced_modes",
+    "scaled",
+    "structural_matrices",
+    "structural_solution",
+    "with_solution",
+]
+
+
+def scaled(
+    design: DesignVector, constants: ConstantsVector, field: str, scale: float
+) -> tuple[DesignVector, ConstantsVector]:
+    """Design and constants with one numeric field multiplied by ``scale`` (vectors uniformly).
+
+    Raises
+    ------
+    DesignError
+        Unknown or non-numeric field (named).
+    """
+    for vec, kind in ((design, "design"), (constants, "constants")):
+        if field in {f.name for f in dataclasses.fields(vec)}:
+            value = getattr(vec, field)
+            if isinstance(value, tuple):
+                new = tuple(scale * v for v in value)
+            elif isinstance(value, float):
+                new = scale * value
+            else:
+                raise DesignError(f"{kind} field {field!r} is not a real number or vector")
+            changed = dataclasses.replace(vec, **{field: new})
+            return (changed, constants) if kind == "design" else (design, changed)
+    raise DesignError(f"unknown design or constants field {field!r}")
+
+
+@dataclass(frozen=True)
+class StructuralMatrices:
+    """Constraint-reduced stiffness and mass with the reduction (``u_full = T u_reduced``)."""
+
+    K: sp.csc_matrix
+    M: sp.csc_matrix
+    T: sp.csr_matrix
+    retained: np.ndarray
+
+
+def structural_matrices(
+    design: DesignVector, constants: ConstantsVector, options: StructureOptions | None = None
+) -> StructuralMatrices:
+    """Assembled and reduced K, M of the spacecraft (consistent mass, as `fe_cache`)."""
+    sc = build_spacecraft(design, constants, options)
+    Kr, Mr, T, retained = reduce(sc.model, *assemble(sc.model))
+    return StructuralMatrices(Kr, Mr, sp.csr_matrix(T), retained)
+
+
+def _inertia(design, constants, options) -> np.ndarray:
+    sc = build_spacecraft(design, constants, options)
+    return np.diag(mass_properties(sc.model).inertia).copy()
+
+
+@dataclass(frozen=True)
+class FESensitivities:
+    """Modal sensitivities of a TPF model to structural scale factors.
+
+    Attributes
+    ----------
+    fields : parameter names (each a scale factor s, nominal 1)
+    matrices : nominal reduced K, M and the reduction
+    dK, dM : per field, d/ds of the reduced matrices
+    modal : per field, `ModalSensitivity` in the reduced space
+    shapes : (n_reduced, n_modes) nominal shapes in the reduced space
+    d_inertia : (n_fields, 3) d(principal inertia about x, y, z)/ds, kg m^2
+    """
+
+    fields: tuple[str, ...]
+    matrices: StructuralMatrices
+    dK: tuple[sp.csc_matrix, ...]
+    dM: tuple[sp.csc_matrix, ...]
+    modal: tuple[ModalSensitivity, ...]
+    shapes: np.ndarray
+    d_inertia: np.ndarray
+
+    def d_frequencies_hz(self, field: str) -> np.ndarray:
+        """d f_k / ds of every mode, Hz."""
+        return self.modal[self.fields.index(field)].d_frequencies_hz
+
+
+def fe_sensitivities(model, fields: Sequence[str], rel_step: float = 1e-4) -> FESensitivities:
+    """Eigen-sensitivities of the model's FE solution to scale factors on ``fields``.
+
+    ``model`` is a `tpf_sci.simulation.TPFModel`.
+    """
+    d, c, opt = model.design, model.constants, model.options.structure
+    nominal = structural_matrices(d, c, opt)
+    modes = model.solution.modes
+    shapes = modes.shapes[nominal.retained]
+    dK, dM, dI = [], [], []
+    for field in fields:
+        scaled(d, c, field, 1.0)
+
+        def build(s, field=field):
+            mats = structural_matrices(*scaled(d, c, field, s), opt)
+            return mats.K, mats.M
+
+        a, b = matrix_derivatives(build, 1.0, rel_step)
+        dK.append(a)
+        dM.append(b)
+        h = rel_step
+        dI.append((_inertia(*scaled(d, c, field, 1 + h), opt)
+                   - _inertia(*scaled(d, c, field, 1 - h), opt)) / (2 * h))  # fmt: skip
+    lam = np.sign(modes.omega) * modes.omega**2
+    modal = modal_sensitivities(nominal.K, nominal.M, dK, dM, lam, shapes, modes.n_rigid)
+    return FESensitivities(tuple(fields), nominal, tuple(dK), tuple(dM), tuple(modal), shapes,
+                           np.array(dI))  # fmt: skip
+
+
+def _plant_nodes(model) -> tuple[dict[str, int], dict[str, int]]:
+    nodes = model.solution.critical_nodes
+    return {"rwa": nodes["rwa"]}, {name: nodes[name] for name in (*CRITICAL_NODES, "bus")}
+
+
+def plant_and_acs(
+    model, modes: Modes, inertia: np.ndarray
+) -> tuple[ModalPlant, AttitudeController]:
+    """The plant and ACS blocks of ``model`` rebuilt for other modes and inertia (as
+    `tpf_sci.simulation.build_model` builds them)."""
+    inputs, outputs = _plant_nodes(model)
+    plant = ModalPlant("plant", modes, inputs, outputs, model.constants.modal_damping)
+    first = float(modes.frequencies_hz[modes.n_rigid])
+    # with_parameters keeps every other ACS setting; the gains scale with the inertia.
+    new_acs = model.full.block("acs").with_parameters(
+        bandwidth_hz=model.design.acs_bandwidth_factor * first
+    )
+    new_acs.inertia = np.asarray(inertia, dtype=float)
+    return plant, new_acs
+
+
+def _replace_structure(variant: Diagram, plant, acs) -> Diagram:
+    out = variant.copy()
+    out.replace(plant)
+    if "acs" in out.block_names:
+        out.replace(acs)
+    return out
+
+
+def structural_solution(
+    design: DesignVector,
+    constants: ConstantsVector,
+    options: StructureOptions | None = None,
+    solver: str | None = None,
+    cache_dir=None,
+):
+    """FE solution: the cached `fe_solution` (``solver=None``) or an uncached solve with
+    ``solve_modes(solver=...)`` (``"dense"``: LAPACK, exact to rounding, small models only)."""
+    if solver is None:
+        return fe_solution(design, constants, options, cache_dir)
+    sc = build_spacecraft(design, constants, options)
+    modes = solve_modes(sc.model, constants.f_max_hz, solver=solver)
+    props = mass_properties(sc.model)
+    rows = np.array([modes.at(nid) for nid in sc.critical_nodes.values()])
+    return FESolution(cache_key(design, constants, options), modes, sc.critical_nodes, rows,
+                      props.mass, np.asarray(props.center), np.asarray(props.inertia))  # fmt: skip
+
+
+def with_solution(model, solution):
+    """The TPF model with another FE solution of the same design (plant and ACS rebuilt)."""
+    plant, acs = plant_and_acs(model, solution.modes, np.diag(solution.inertia))
+    full = _replace_structure(model.full, plant, acs)
+    return dataclasses.replace(model, solution=solution, full=full)
+
+
+def reanalyze(
+    model,
+    variant: str,
+    field: str,
+    scale: float,
+    grid: FrequencyGrid | np.ndarray | None = None,
+    solver: str | None = None,
+    cache_dir=None,
+) -> PerformanceResult:
+    """Full re-analysis with one field scaled: new FE solve, plant and ACS rebuilt, analysed
+    on ``grid`` (default the model's grid); ``solver`` as in `structural_solution`."""
+    d, c = scaled(model.design, model.constants, field, scale)
+    sol = structural_solution(d, c, model.options.structure, solver, cache_dir)
+    plant, acs = plant_and_acs(model, sol.modes, np.diag(sol.inertia))
+    diagram = _replace_structure(model.variant(variant), plant, acs)
+    return analyze(diagram, model.grid if grid is None else grid, modal=False,
+                   check_stability=False)  # fmt: skip
+
+
+def _rows(model, modes: Modes) -> tuple[list[int], list[int]]:
+    inputs, outputs = _plant_nodes(model)
+    rows_in = [modes.row(n, k) for n in inputs.values() for k in range(6)]
+    rows_out = [modes.row(n, k) for n in outputs.values() for k in range(6)]
+    return rows_in, rows_out
+
+
+def fe_rms_gradient(
+    model, variant: str, sens: FESensitivities, grid: FrequencyGrid | np.ndarray | None = None
+) -> GradientResult:
+    """Analytic d(RMS)/ds of every output for each field of ``sens`` (per unit relative change).
+
+    Chain rule through the plant (``dg_k = -g_k^2 (d lambda_k + 2 j zeta w d omega_k)`` and the
+    shape derivatives at the plant's nodes) and the ACS (bandwidth through ``d f_1`` and gains
+    through the inertia; the ACS response is linear in the inertia).
+    """
+    from tpf_sci.trades.gradients import directional_rms_gradient
+
+    diagram = model.variant(variant)
+    grid = model.grid if grid is None else grid
+    plant = diagram.block("plant")
+    modes = model.solution.modes
+    rows_in, rows_out = _rows(model, modes)
+    T = sens.matrices.T
+    zeta = plant.zeta
+    directions = []
+    for k, field in enumerate(sens.fields):
+        ms = sens.modal[k]
+        dphi_in = T[rows_in] @ ms.d_shapes
+        dphi_out = T[rows_out] @ ms.d_shapes
+        direction = {"plant": _plant_derivative(plant, ms, dphi_in, dphi_out, zeta)}
+        if "acs" in diagram.block_names:
+            d_f1 = ms.d_frequencies_hz[modes.n_rigid]
+            direction["acs"] = _acs_derivative(diagram.block("acs"), model, d_f1, sens.d_inertia[k])
+        directions.append(direction)
+    names, rms, dvar, drms = directional_rms_gradient(diagram, grid, directions)
+    return GradientResult(names, sens.fields, rms, dvar, drms)
+
+
+def _plant_derivative(plant, ms: ModalSensitivity, dphi_in, dphi_out, zeta):
+    omega, phi_in, phi_out = plant.omega, plant.phi_in, plant.phi_out
+
+    def dH(f: np.ndarray) -> np.ndarray:
+        g = modal_transfer(omega, zeta, f)
+        w = 2 * np.pi * f[:, None]
+        dg = -(g**2) * (ms.d_eigenvalues[None] + 2j * zeta[None] * w * ms.d_omega[None])
+        return (
+            np.einsum("ok,fk,ik->foi", dphi_out, g, phi_in, optimize=True)
+            + np.einsum("ok,fk,ik->foi", phi_out, g, dphi_in, optimize=True)
+            + np.einsum("ok,fk,ik->foi", phi_out, dg, phi_in, optimize=True)
+        )
+
+    return dH
+
+
+def _acs_derivative(acs, model, d_f1: float, d_inertia: np.ndarray):
+    d_bw = model.design.acs_bandwidth_factor * d_f1
+
+    def dH(f: np.ndarray) -> np.ndarray:
+        per_axis = np.einsum("fii->fi", acs.response(f)) * (d_inertia / acs.inertia)[None]
+        return d_bw * acs.response_derivative(f, "bandwidth_hz") + per_axis[:, :, None] * np.eye(3)
+
+    return dH
+
+
+def reduced_basis(sens: FESensitivities, modes: Modes) -> ReducedBasis:
+    """Reduced basis of the nominal modes and their derivatives for every field of ``sens``."""
+    m = sens.matrices
+    return ReducedBasis.from_modes(
+        m.K, m.M, sens.shapes, [s.d_shapes for s in sens.modal], list(sens.dK), list(sens.dM),
+        modes.n_rigid,
+    )  # fmt: skip
+
+
+def reduced_modes(
+    model,
+    basis: ReducedBasis,
+    sens: FESensitivities,
+    ds: Sequence[float],
+    f_max_hz: float | None = None,
+) -> Modes:
+    """Modes at scale factors ``1 + ds`` from the reduced basis, shapes at the plant's nodes only
+    (a `Modes` whose ``node_ids`` are those nodes), up to ``f_max_hz`` (default the model's)."""
+    f_max = model.constants.f_max_hz if f_max_hz is None else f_max_hz
+    rm = basis.solve(ds, lambda_max=(2 * np.pi * f_max) ** 2)
+    inputs, outputs = _plant_nodes(model)
+    nodes = list(dict.fromkeys([*inputs.values(), *outputs.values()]))
+    full = model.solution.modes
+    rows = [full.row(n, k) for n in nodes for k in range(6)]
+    shapes = (sens.matrices.T[rows] @ basis.V) @ rm.coefficients
+    return Modes(rm.frequencies_hz, rm.omega, shapes, tuple(nodes), rm.n_rigid)

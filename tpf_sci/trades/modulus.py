@@ -1,0 +1,81 @@
+"""The chapter-8 truss-modulus study (thesis Figs. 8-1, 8-2) on the reduced basis.
+
+OPD of the open-loop model (``OL``: RWA -> plant -> Cmatrix) versus a scale factor on the truss
+modulus, with the RWA disturbance or unit white noise (1 per Hz on each of the six RWA loads, up
+to ``f_max_hz``). Each point solves the reduced eigenproblem and evaluates
+``T(f) = C_eff diag(g(f)) Phi_in^T`` on a fine grid; the same evaluation gives the RMS on the
+fine grid, on its every-other-point half grid and on a deliberately coarse subgrid, so the grid
+convergence is measured at every point.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from blocks import FrequencyGrid
+from blocks.performance import trapezoid_weights
+from models.structure.modal import modal_transfer
+from tpf_sci.integrated import OUTPUTS
+from tpf_sci.layout import CRITICAL_NODES
+from tpf_sci.trades.fe import FESensitivities, reduced_modes
+
+__all__ = ["ModulusStudy", "modulus_study"]
+
+
+@dataclass(frozen=True)
+class ModulusStudy:
+    """RMS of the OPD outputs versus truss-modulus scale, on three nested grids (SI, m).
+
+    ``rms[disturbance][grid]`` is ``(n_scales, 3)`` for disturbance in ``("rwa", "white")`` and
+    grid in ``("fine", "half", "coarse")``; ``first_hz`` the first flexible mode per scale.
+    """
+
+    scales: np.ndarray
+    outputs: tuple[str, ...]
+    rms: dict
+    grid_sizes: dict
+    first_hz: np.ndarray
+
+
+def modulus_study(
+    model,
+    basis,
+    sens: FESensitivities,
+    scales: Sequence[float],
+    grid: FrequencyGrid,
+    coarse_stride: int = 16,
+    outputs: Sequence[str] = ("OPD12", "OPD13", "OPD14"),
+) -> ModulusStudy:
+    """OPD versus truss-modulus scale; ``sens`` must hold ``truss_modulus`` (alone, first)."""
+    f = grid.f_hz
+    half = grid.half()
+    coarse = np.unique(
+        np.concatenate([np.arange(0, f.size, coarse_stride), np.flatnonzero(grid.keep)])
+    )
+    idx = {"fine": np.arange(f.size), "half": half, "coarse": coarse}
+    weights = {k: trapezoid_weights(f[i]) for k, i in idx.items()}
+    rows = [OUTPUTS.index(o) for o in outputs]
+    C = model.cmatrix.matrix[rows]
+    rwa = model.full.block("rwa").spectrum(f)
+    white = np.where(f <= model.constants.f_max_hz, 1.0, 0.0)
+    zeta = model.constants.modal_damping
+    res = {d: {k: np.zeros((len(scales), len(rows))) for k in idx} for d in ("rwa", "white")}
+    first = np.zeros(len(scales))
+    nodes = model.solution.critical_nodes
+    for n, s in enumerate(scales):
+        modes = reduced_modes(model, basis, sens, [s - 1.0])
+        first[n] = modes.frequencies_hz[modes.n_rigid]
+        phi_c = np.vstack([modes.at(nodes[name]) for name in CRITICAL_NODES])
+        phi_in = modes.at(nodes["rwa"])
+        g = modal_transfer(modes.omega, np.full(modes.n_modes, zeta), f)
+        T = np.einsum("ok,fk,ik->foi", C @ phi_c, g, phi_in, optimize=True)
+        psd_rwa = np.einsum("foi,fij,foj->fo", T, rwa, np.conj(T)).real
+        psd_white = np.sum(np.abs(T) ** 2, axis=2) * white[:, None]
+        for key, i in idx.items():
+            res["rwa"][key][n] = np.sqrt(weights[key] @ psd_rwa[i])
+            res["white"][key][n] = np.sqrt(weights[key] @ psd_white[i])
+    sizes = {k: int(i.size) for k, i in idx.items()}
+    return ModulusStudy(np.asarray(scales, float), tuple(outputs), res, sizes, first)

@@ -1,0 +1,170 @@
+"""DesignVector regeneration trades: every point rebuilds the FE model (cached) and re-analyses.
+
+`taper_sweep` is thesis 7.2.2 (Fig. 7-13): square truss sections with a symmetric linear taper
+(`DesignVector.tapered`), the rod radius rescaled uniformly so that the truss mass equals the
+untapered truss's exactly (the thesis: "constant total truss mass"). `design_sweep` sweeps any
+numeric field; ``add_sweep_parser`` registers ``tpf-sci sweep FIELD START STOP N``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from tpf_sci.design import ConstantsVector, DesignError, DesignVector, uniform
+from tpf_sci.trades.fe import scaled
+
+__all__ = ["RegenerationSweep", "add_sweep_parser", "design_sweep", "taper_design", "taper_sweep"]
+
+
+@dataclass(frozen=True)
+class RegenerationSweep:
+    """Results of a regeneration sweep: per value, first flexible mode (Hz), truss mass (kg) and
+    the RMS of every output of each variant (SI)."""
+
+    field: str
+    values: np.ndarray
+    first_flexible_hz: np.ndarray
+    truss_mass: np.ndarray
+    rms: dict[str, np.ndarray]
+    output_names: tuple[str, ...]
+
+    def to_json(self) -> dict:
+        """JSON-serialisable form."""
+        return {
+            "field": self.field, "values": self.values.tolist(),
+            "first_flexible_hz": self.first_flexible_hz.tolist(),
+            "truss_mass_kg": self.truss_mass.tolist(), "outputs": list(self.output_names),
+            "rms": {k: v.tolist() for k, v in self.rms.items()},
+        }  # fmt: skip
+
+
+def taper_design(taper: float, base: DesignVector | None = None, constants=None) -> DesignVector:
+    """Square-section linear taper at the truss mass of ``base`` (uniform radius rescaled)."""
+    from tpf_sci.spacecraft import build_spacecraft
+
+    base = base or DesignVector()
+    constants = constants or ConstantsVector()
+    keep = {k: getattr(base, k) for k in ("truss_density", "truss_modulus", "mirror_modulus")}
+    tapered = DesignVector.tapered(taper, n_bays=base.n_bays, **keep)
+    m0 = build_spacecraft(base, constants).component_masses["truss"]
+    m1 = build_spacecraft(tapered, constants).component_masses["truss"]
+    r = base.element_radius[0] * math.sqrt(m0 / m1)
+    return tapered.replace(element_radius=uniform(r, base.n_bays))
+
+
+def _values_of(design, constants, field: str, value: float):
+    for vec, kind in ((design, "d"), (constants, "c")):
+        if hasattr(vec, field):
+            current = getattr(vec, field)
+            if isinstance(current, tuple):
+                return scaled(design, constants, field, value)
+            if isinstance(current, bool) or not isinstance(current, int | float):
+                raise DesignError(f"field {field!r} is not numeric")
+            new = int(round(value)) if isinstance(current, int) else float(value)
+            changed = vec.replace(**{field: new}) if kind == "d" else _replace(vec, field, new)
+            return (changed, constants) if kind == "d" else (design, changed)
+    raise DesignError(f"unknown design or constants field {field!r}")
+
+
+def _replace(vec, field, value):
+    import dataclasses
+
+    return dataclasses.replace(vec, **{field: value})
+
+
+def design_sweep(
+    field: str,
+    values: Sequence[float],
+    design: DesignVector | None = None,
+    constants: ConstantsVector | None = None,
+    variants: Sequence[str] = ("CL_ISO_ACS_SN_OC",),
+    cache_dir=None,
+    progress=None,
+) -> RegenerationSweep:
+    """Regenerate and analyse at each value of ``field`` (absolute for a number, a uniform scale
+    factor for a vector field; ``field="taper"`` for `taper_design`)."""
+    from tpf_sci.simulation import run_simulation
+
+    design, constants = design or DesignVector(), constants or ConstantsVector()
+    first, mass, rms = [], [], {v: [] for v in variants}
+    names: tuple[str, ...] = ()
+    for value in values:
+        if field == "taper":
+            d, c = taper_design(value, design, constants), constants
+        else:
+            d, c = _values_of(design, constants, field, value)
+        res = run_simulation(d, c, variants=variants, cache_dir=cache_dir, progress=progress)
+        first.append(res.model.first_flexible_hz)
+        mass.append(res.model.mass_breakdown["truss"])
+        for v in variants:
+            names = tuple(res.results[v].rms)
+            rms[v].append(list(res.results[v].rms.values()))
+    return RegenerationSweep(field, np.asarray(values, float), np.array(first), np.array(mass),
+                             {k: np.array(v) for k, v in rms.items()}, names)  # fmt: skip
+
+
+def taper_sweep(
+    tapers: Sequence[float] = tuple(np.linspace(0, 0.6, 10)), **kw
+) -> RegenerationSweep:
+    """Thesis Fig. 7-13: first flexible mode and optical metrics versus taper (0-60 %)."""
+    return design_sweep("taper", tapers, **kw)
+
+
+def add_sweep_parser(subparsers, common_parent_parser) -> argparse.ArgumentParser:
+    """Register ``sweep FIELD START STOP N [--variant NAME] [--json] [--out DIR]``.
+
+    The command's ``func(args)`` uses ``args.design`` / ``args.cache`` / ``args.quiet`` of the
+    common parser (as `tpf_sci.cli` defines them).
+    """
+    p = subparsers.add_parser(
+        "sweep", parents=[common_parent_parser],
+        help="regenerate and analyse over a range of one design/constants field",
+        description="FIELD: any numeric DesignVector/ConstantsVector field (vector fields are "
+        "scaled uniformly by the values), or 'taper' (square-section taper at constant mass).",
+    )  # fmt: skip
+    p.add_argument("field")
+    p.add_argument("start", type=float)
+    p.add_argument("stop", type=float)
+    p.add_argument("n", type=int)
+    p.add_argument("--variant", action="append", dest="sweep_variants", default=None)
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument("--out", type=Path, default=None, help="write sweep.json (and a figure) here")
+    p.set_defaults(func=cmd_sweep)
+    return p
+
+
+def cmd_sweep(args: argparse.Namespace) -> None:
+    """Run the ``sweep`` command."""
+    from tpf_sci.design import load_design
+
+    if args.n < 1:
+        raise DesignError(f"N must be >= 1, got {args.n}")
+    design, constants = (
+        (DesignVector(), ConstantsVector()) if args.design is None else load_design(args.design)
+    )
+    if args.field != "taper":
+        _values_of(design, constants, args.field, args.start)
+    variants = args.sweep_variants or ["CL_ISO_ACS_SN_OC"]
+    res = design_sweep(args.field, np.linspace(args.start, args.stop, args.n), design, constants,
+                       variants, getattr(args, "cache", None))  # fmt: skip
+    data = res.to_json()
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        tmp = args.out / "sweep.json.tmp"
+        tmp.write_text(json.dumps(data, indent=2))
+        tmp.replace(args.out / "sweep.json")
+    if args.json:
+        print(json.dumps(data, indent=2))
+        return
+    print(f"{'value':>12} {'f1 [Hz]':>9} " + " ".join(f"{v + ':OPD13':>22}" for v in variants))
+    k = res.output_names.index("OPD13")
+    for i, value in enumerate(res.values):
+        row = " ".join(f"{res.rms[v][i, k] * 1e9:19.4f} nm" for v in variants)
+        print(f"{value:12.6g} {res.first_flexible_hz[i]:9.4f} {row}")
