@@ -17,32 +17,35 @@ from models.structure.modal import (
 
 
 def _frame() -> FEModel:
-    """A small free 3D frame with a point mass and a rigid link (about 900 reduced DOF)."""
+    """A small free 3D frame with a point mass and a rigid link (168 reduced DOF)."""
     model = FEModel()
     sec = BeamSection.rod(0.01)
     n = 0
-    for i in range(13):
+    for i in range(7):
         for y, z in ((0, 0), (1, 0), (0, 1), (1, 1)):
             model.add_node(n, (float(i), float(y), float(z)))
             n += 1
-    for i in range(13):
+    for i in range(7):
         a = 4 * i
         for p, q in ((0, 1), (1, 3), (3, 2), (2, 0), (0, 3)):
             model.add_beam(a + p, a + q, sec, ALU, (1.0, 0.1, 0.2))
-        if i < 12:
+        if i < 6:
             for p in range(4):
                 model.add_beam(a + p, a + p + 4, sec, ALU, (0.1, 1.0, 0.3))
             model.add_beam(a, a + 5, sec, ALU, (0.0, 0.2, 1.0))
-    model.add_node(1000, (6.0, 0.5, 2.0))
-    model.add_rigid(26, [1000])
+    model.add_node(1000, (3.0, 0.5, 2.0))
+    model.add_rigid(14, [1000])
     model.add_mass(1000, 20.0, np.diag([1.0, 2.0, 3.0]))
     return model
 
 
-def test_sparse_and_dense_solvers_agree():
+@pytest.mark.parametrize("window", [150, 12])
+def test_sparse_and_dense_solvers_agree(window):
+    """Shift-invert Lanczos, in one run (window 150) or by spectrum slicing (windows of 12),
+    against dense LAPACK: same frequencies, M-orthonormal shapes, same modes."""
     model = _frame()
-    dense = solve_modes(model, 150.0, solver="dense")
-    sparse = solve_modes(model, 150.0, solver="sparse")
+    dense = solve_modes(model, 400.0, solver="dense")
+    sparse = solve_modes(model, 400.0, solver="sparse", window_modes=window)
     assert dense.n_modes == sparse.n_modes > 30
     np.testing.assert_allclose(sparse.frequencies_hz, dense.frequencies_hz, rtol=1e-10)
     K, M = assemble(model)
@@ -53,8 +56,8 @@ def test_sparse_and_dense_solvers_agree():
         np.testing.assert_allclose(kk, np.diag(modes.omega[6:] ** 2), atol=1e-6 * kk.max())
     flex = slice(6, None)
     overlap = np.abs(np.sum(dense.shapes[:, flex] * (M @ sparse.shapes[:, flex]), axis=0))
-    simple = np.r_[True, np.diff(dense.frequencies_hz[flex]) > 1e-6 * 150][: overlap.size]
-    simple &= np.r_[np.diff(dense.frequencies_hz[flex]) > 1e-6 * 150, True]
+    simple = np.r_[True, np.diff(dense.frequencies_hz[flex]) > 1e-6 * 400][: overlap.size]
+    simple &= np.r_[np.diff(dense.frequencies_hz[flex]) > 1e-6 * 400, True]
     np.testing.assert_allclose(overlap[simple], 1.0, atol=1e-8)
 
 
@@ -92,7 +95,7 @@ def test_modal_response_equals_direct_solution():
     Kr, Mr, T, retained = reduce(model, K, M)
     assert modes.n_modes == Kr.shape[0]
     zeta = modal_damping(modes, np.linspace(0.001, 0.05, modes.n_modes))
-    inputs, outputs = [(7, "23"), (4, 4)], [(7, "123456"), (3, 1)]
+    inputs, outputs = [(7, "123456"), (4, 4)], [(7, "123456"), (3, 1)]  # every output excited
     phi_in, phi_out = mode_rows(modes, inputs), mode_rows(modes, outputs)
     f = np.array([0.5, 3.0, 17.3, 120.0, 900.0])
     H = modal_response(modes.omega, zeta, phi_out, phi_in, f)
@@ -105,4 +108,6 @@ def test_modal_response_equals_direct_solution():
     for i, fi in enumerate(f):
         w = 2 * np.pi * fi
         direct = Tout @ np.linalg.solve(Kr.toarray() - w**2 * Mr.toarray() + 1j * w * C, Tin.T)
-        np.testing.assert_allclose(H[i], direct, rtol=1e-9, atol=1e-12 * np.abs(direct).max())
+        mag = np.abs(direct)  # compare on output-row and input-column scales (mixed units)
+        scale = np.sqrt(mag.max(axis=1, keepdims=True) * mag.max(axis=0, keepdims=True))
+        assert np.max(np.abs(H[i] - direct) / scale) < 1e-9

@@ -1,0 +1,83 @@
+"""Nelson (bordered) eigen-derivatives against central differences of dense eigen-solutions."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from models.structure import FEError
+from models.structure.sensitivity import matrix_derivatives, modal_sensitivities
+from tests.models.structure._frame import eig, matrices
+
+N_RIGID = 6
+N_MODES = 20
+
+
+def _derivs(param: str, rel_step: float = 1e-4):
+    return matrix_derivatives(lambda s: matrices(**{param: s}), 1.0, rel_step)
+
+
+@pytest.fixture(scope="module")
+def nominal():
+    K, M = matrices()
+    lam, v = eig(K, M)
+    return K, M, lam[:N_MODES], v[:, :N_MODES]
+
+
+@pytest.mark.parametrize("param", ["e_scale", "rho_scale", "radius"])
+def test_derivatives_match_finite_differences(nominal, param):
+    K, M, lam, v = nominal
+    p0 = 0.02 if param == "radius" else 1.0
+    dK, dM = matrix_derivatives(lambda s: matrices(**{param: s}), p0, 1e-5)
+    (sens,) = modal_sensitivities(K, M, [dK], [dM], lam, v, N_RIGID)
+    h = 1e-4 * p0
+    (lp, vp), (lm, vm) = (eig(*matrices(**{param: p0 + s * h})) for s in (1, -1))
+    fd_lam = (lp[:N_MODES] - lm[:N_MODES]) / (2 * h)
+    flex = slice(N_RIGID, N_MODES)
+    assert np.allclose(sens.d_eigenvalues[flex], fd_lam[flex], rtol=1e-6,
+                       atol=1e-6 * np.abs(fd_lam[flex]).max())  # fmt: skip
+    for k in range(N_RIGID, N_MODES):
+        sp_, sm_ = np.sign(vp[:, k] @ M @ v[:, k]), np.sign(vm[:, k] @ M @ v[:, k])
+        fd = (sp_ * vp[:, k] - sm_ * vm[:, k]) / (2 * h)
+        err = np.abs(sens.d_shapes[:, k] - fd).max() / np.abs(fd).max()
+        assert err < 1e-5, (k, err)
+
+
+def test_rigid_projector_derivative(nominal):
+    """Only the rigid projector Phi_r Phi_r^T M is physical: its derivative must be exact."""
+    K, M, lam, v = nominal
+    dK, dM = _derivs("rho_scale")
+    (sens,) = modal_sensitivities(K, M, dK, dM, lam, v, N_RIGID)
+    r = slice(0, N_RIGID)
+    P = v[:, r] @ v[:, r].T
+    dP = sens.d_shapes[:, r] @ v[:, r].T + v[:, r] @ sens.d_shapes[:, r].T
+    h = 1e-4
+    Ps = []
+    for s in (1 + h, 1 - h):
+        _, vs = eig(*matrices(rho_scale=s))
+        Ps.append(vs[:, r] @ vs[:, r].T)
+    fd = (Ps[0] - Ps[1]) / (2 * h)
+    assert np.abs(dP - fd).max() < 1e-6 * np.abs(P).max()
+    assert np.all(sens.d_eigenvalues[r] == 0)
+
+
+def test_frequency_derivative_of_uniform_modulus_scaling():
+    """Scaling every modulus by s scales K by s: d f / ds = f / 2 exactly."""
+    K, M = matrices()
+    lam, v = eig(K, M)
+    (sens,) = modal_sensitivities(K, M, K, None, lam[:12], v[:, :12], N_RIGID)
+    f = np.sqrt(lam[N_RIGID:12]) / (2 * np.pi)
+    assert np.allclose(sens.d_frequencies_hz[N_RIGID:12], f / 2, rtol=1e-9)
+    assert np.abs(sens.d_shapes[:, N_RIGID:12]).max() < 1e-6 * np.abs(v).max()
+
+
+def test_straining_rigid_modes_is_an_error(nominal):
+    K, M, lam, v = nominal
+    with pytest.raises(FEError, match="rigid-body"):
+        modal_sensitivities(K, M, np.eye(K.shape[0]), None, lam, v, N_RIGID)
+
+
+def test_mismatched_lists_are_an_error(nominal):
+    K, M, lam, v = nominal
+    with pytest.raises(FEError, match="derivatives"):
+        modal_sensitivities(K, M, [K, K], [None], lam, v, N_RIGID)

@@ -1,0 +1,53 @@
+"""Reduced-basis re-analysis against full dense re-solves of the same frame."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from models.structure import FEError
+from models.structure.reduced import ReducedBasis
+from models.structure.sensitivity import matrix_derivatives, modal_sensitivities
+from tests.models.structure._frame import eig, matrices
+
+N_RIGID, N_MODES = 6, 24
+
+
+@pytest.fixture(scope="module")
+def basis():
+    K, M = matrices()
+    lam, v = eig(K, M)
+    dK, dM = matrix_derivatives(lambda s: matrices(e_scale=s), 1.0)
+    (sens,) = modal_sensitivities(K, M, dK, dM, lam[:N_MODES], v[:, :N_MODES], N_RIGID)
+    return ReducedBasis.from_modes(K, M, v[:, :N_MODES], [sens.d_shapes], [dK], [dM], N_RIGID)
+
+
+def test_nominal_point_is_exact(basis):
+    lam, _ = eig(*matrices())
+    rm = basis.solve([0.0])
+    assert np.allclose(rm.eigenvalues[N_RIGID:N_MODES], lam[N_RIGID:N_MODES], rtol=1e-10)
+
+
+@pytest.mark.parametrize("ds", [-0.2, 0.2])
+def test_large_modulus_change_within_half_percent(basis, ds):
+    """Modes + derivatives: frequencies within 0.5 % at +-20 % chord modulus."""
+    K, M = matrices(e_scale=1 + ds)
+    lam, v = eig(K, M)
+    rm = basis.solve([ds])
+    f_full = np.sqrt(lam[N_RIGID:16])
+    f_red = np.sqrt(rm.eigenvalues[N_RIGID:16])
+    assert np.max(np.abs(f_red / f_full - 1)) < 5e-3
+    # Rayleigh-Ritz: reduced eigenvalues bound the exact ones from above
+    assert np.all(rm.eigenvalues[N_RIGID:16] >= lam[N_RIGID:16] * (1 - 1e-12))
+    # shapes: M-orthonormal and close to the full modes
+    phi = basis.shapes(rm)[:, N_RIGID:12]
+    assert np.allclose(phi.T @ M @ phi, np.eye(phi.shape[1]), atol=1e-8)
+    mac = (phi.T @ M @ v[:, N_RIGID:12]) ** 2
+    assert np.all(np.diag(mac) > 0.99)
+
+
+def test_cutoff_and_errors(basis):
+    rm = basis.solve([0.1], lambda_max=(2 * np.pi * 50) ** 2)
+    assert np.all(rm.frequencies_hz <= 50)
+    with pytest.raises(FEError, match="parameter changes"):
+        basis.solve([0.1, 0.2])
