@@ -30,17 +30,27 @@ def test_derivatives_match_finite_differences(nominal, param):
     p0 = 0.02 if param == "radius" else 1.0
     dK, dM = matrix_derivatives(lambda s: matrices(**{param: s}), p0, 1e-5)
     (sens,) = modal_sensitivities(K, M, [dK], [dM], lam, v, N_RIGID)
-    h = 1e-4 * p0
-    (lp, vp), (lm, vm) = (eig(*matrices(**{param: p0 + s * h})) for s in (1, -1))
-    fd_lam = (lp[:N_MODES] - lm[:N_MODES]) / (2 * h)
+    fd_lam, fd_v = _richardson(param, p0, 1e-4 * p0, v, M)
     flex = slice(N_RIGID, N_MODES)
     assert np.allclose(sens.d_eigenvalues[flex], fd_lam[flex], rtol=1e-6,
                        atol=1e-6 * np.abs(fd_lam[flex]).max())  # fmt: skip
     for k in range(N_RIGID, N_MODES):
-        sp_, sm_ = np.sign(vp[:, k] @ M @ v[:, k]), np.sign(vm[:, k] @ M @ v[:, k])
-        fd = (sp_ * vp[:, k] - sm_ * vm[:, k]) / (2 * h)
-        err = np.abs(sens.d_shapes[:, k] - fd).max() / np.abs(fd).max()
+        err = np.abs(sens.d_shapes[:, k] - fd_v[:, k]).max() / np.abs(fd_v[:, k]).max()
         assert err < 1e-5, (k, err)
+
+
+def _central(param, p0, h, v, M):
+    (lp, vp), (lm, vm) = (eig(*matrices(**{param: p0 + s * h})) for s in (1, -1))
+    vp, vm = vp[:, :N_MODES], vm[:, :N_MODES]
+    vp = vp * np.sign(np.einsum("ik,ij,jk->k", vp, M, v))
+    vm = vm * np.sign(np.einsum("ik,ij,jk->k", vm, M, v))
+    return (lp[:N_MODES] - lm[:N_MODES]) / (2 * h), (vp - vm) / (2 * h)
+
+
+def _richardson(param, p0, h, v, M):
+    """Central differences at h and h/2 combined to cancel the h^2 term."""
+    (a1, b1), (a2, b2) = _central(param, p0, h, v, M), _central(param, p0, h / 2, v, M)
+    return (4 * a2 - a1) / 3, (4 * b2 - b1) / 3
 
 
 def test_rigid_projector_derivative(nominal):
