@@ -264,7 +264,7 @@ def analyze(
     grid: FrequencyGrid | np.ndarray | None = None,
     input_spectra: Mapping[str, Spectrum] | None = None,
     outputs: Sequence[str] | None = None,
-    modal: bool = True,
+    modal: bool = False,
     check_stability: bool = True,
     memory_bytes: float = DEFAULT_MEMORY_BYTES,
 ) -> PerformanceResult:
@@ -282,10 +282,14 @@ def analyze(
     outputs : sequence of str, optional
         Exported outputs to analyse; default all.
     modal : bool
-        Compute per-mode contributions if the diagram has exactly one modal block.
+        Compute per-mode contributions if the diagram has exactly one modal block (default
+        False: it adds a second composition and an ``(nf, ny, n_modes)`` density, about 3-6x
+        the cost of the RMS alone on a 300-mode model).
     check_stability : bool
-        Check the poles first (`blocks.lyapunov.diagram_poles`) when every block has a
-        realization; unstable poles raise `UnstableError`.
+        Check the poles first (`blocks.lyapunov.diagram_poles`: eigenvalues of the assembled
+        A, O(n_states^3), seconds for ~600 states) when every non-source block has a
+        realization; unstable poles raise `UnstableError`. Turn off in parameter sweeps of a
+        model already checked.
     memory_bytes : float
         Working-memory budget per frequency chunk.
 

@@ -23,7 +23,7 @@ def loop30():
 
 @pytest.fixture(scope="module")
 def result30(loop30):
-    return analyze(loop30, input_spectra=WHITE)
+    return analyze(loop30, input_spectra=WHITE, modal=True)
 
 
 def test_psd_rms_matches_lyapunov_with_automatic_grid(loop30, result30):
@@ -77,7 +77,7 @@ def test_mode_contributions_sum_to_total(result30):
 def test_mode_contributions_match_explicit_modal_split():
     # open loop: H_k = OC(f) Cmat c_k g_k b_k^T ISO(f); sigma2_ik = int Re[(H_k S H^H)_ii] df
     d = flexible_loop(n_modes=12, n_perf=3, zeta=5e-3, acs=False)
-    res = analyze(d, input_spectra=WHITE)
+    res = analyze(d, input_spectra=WHITE, modal=True)
     f = res.f_hz
     plant, cmat = d.block("plant"), d.block("cmat").matrix
     g, C, B = plant.modal_terms(f)
@@ -94,7 +94,7 @@ def test_mode_contributions_match_explicit_modal_split():
 
 def test_nonmodal_variance_is_the_path_bypassing_the_plant():
     d = flexible_loop(n_modes=20, n_perf=3, zeta=1e-2, noise_rms=1e-4)
-    full = analyze(d, input_spectra=WHITE)
+    full = analyze(d, input_spectra=WHITE, modal=True)
     noise_only = analyze(d, full.f_hz, modal=False)
     # nonmodal = total - sum of modes: compare at the rounding level of the total
     err = np.abs(full.nonmodal_variance - noise_only.variance)
@@ -197,7 +197,7 @@ def test_rigid_body_double_pole_is_marginal_not_unstable():
     d.export_input("plant.x", prefix="")
     d.export_output("plant.y", prefix="")
     white = {"plant.x": WhiteSpectrum([1.0, 2.0])}
-    res = analyze(d, input_spectra=white)
+    res = analyze(d, input_spectra=white, modal=True)
     assert res.marginal_poles.size == 2
     np.testing.assert_allclose(res.mode_variance[0, 0], 0, atol=1e-12 * res.variance[0])
     with pytest.raises(UnstableError, match="marginal"):
