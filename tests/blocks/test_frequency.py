@@ -219,3 +219,28 @@ def test_unknown_signal_names():
         frequency_response(cascade(), F_SAMPLE, inputs=["nope"])
     with pytest.raises(PerformanceError, match="unknown outputs"):
         frequency_response(cascade(), F_SAMPLE, outputs=["nope"])
+
+
+def test_large_loop_uses_greedy_tearing_and_matches_dense_solve():
+    # a ring of 14 low-passes (more connections than the exhaustive search handles) with a
+    # chord, closed with gain 0.5 so the loop is well posed
+    p = Port("u", ("a",))
+    d = Diagram("ring")
+    for k in range(14):
+        d.add(Isolator(f"f{k}", p, p, corner_hz=1.0 + k, damping=0.3))
+    d.add(SumBlock("s", [p, p.renamed("w"), p.renamed("c")], p, signs=[0.5, 1.0, -0.2]))
+    d.connect("s.u", "f0.u")
+    for k in range(13):
+        d.connect(f"f{k}.u", f"f{k + 1}.u")
+    d.connect("f13.u", "s.u")
+    d.connect("f6.u", "s.c")
+    d.export_input("s.w", prefix="")
+    d.export_output("f13.u", prefix="y")
+    plan = compile_diagram(d)
+    # both cycles pass through s -> f0: one torn signal suffices
+    assert [len(s.torn_signals) for s in plan.steps if s.torn] == [1]
+    # up to 3 Hz: beyond, the 28th-order roll-off takes |H| below 1e-8 and the dense solve's
+    # absolute rounding (~1e-16) dominates its relative error
+    f = np.geomspace(0.1, 3, 40)
+    assert normwise(frequency_response(d, f).data, dense_reference(d, f)) < 1e-12
+    assert normwise(frequency_response(d, f).data, ct_response(d, f)) < 1e-9
