@@ -264,7 +264,7 @@ def analyze(
     grid: FrequencyGrid | np.ndarray | None = None,
     input_spectra: Mapping[str, Spectrum] | None = None,
     outputs: Sequence[str] | None = None,
-    modal: bool = False,
+    modal: bool = True,
     check_stability: bool = True,
     memory_bytes: float = DEFAULT_MEMORY_BYTES,
 ) -> PerformanceResult:
@@ -282,9 +282,9 @@ def analyze(
     outputs : sequence of str, optional
         Exported outputs to analyse; default all.
     modal : bool
-        Compute per-mode contributions if the diagram has exactly one modal block (default
-        False: it adds a second composition and an ``(nf, ny, n_modes)`` density, about 3-6x
-        the cost of the RMS alone on a 300-mode model).
+        Compute per-mode contributions if the diagram has exactly one modal block. It adds a
+        second composition and an ``(nf, ny, n_modes)`` density, about 3-6x the cost of the RMS
+        alone on a 300-mode model: pass False in sweeps.
     check_stability : bool
         Check the poles first (`blocks.lyapunov.diagram_poles`: eigenvalues of the assembled
         A, O(n_states^3), seconds for ~600 states) when every non-source block has a
