@@ -1,0 +1,186 @@
+"""Trades on a reduced-size TPF model: cached block sweeps against the engine, analytic
+gradients against central differences of full re-analyses, trends, isoperformance, FE
+sensitivities and the reduced basis against full FE re-solves."""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+import pytest
+
+from blocks.freqgrid import frequency_grid
+from blocks.performance import analyze
+from tpf_sci.design import ConstantsVector, DesignError, DesignVector
+from tpf_sci.simulation import build_model
+from tpf_sci.trades import (
+    BlockSweep,
+    TradeEvaluator,
+    add_sweep_parser,
+    fe_rms_gradient,
+    fe_sensitivities,
+    follow_contour,
+    isoperformance_grid,
+    reanalyze,
+    reduced_basis,
+    reduced_modes,
+    scaled,
+    structural_solution,
+    with_solution,
+)
+from tpf_sci.trades.fe import plant_and_acs
+
+VARIANT = "CL_ISO_ACS_SN_OC"
+DESIGN = DesignVector(n_bays=8, element_radius=0.01016, frame_width=1.0, frame_height=1.0)
+CONSTANTS = ConstantsVector(mesh_res=1, f_max_hz=20.0)
+
+
+@pytest.fixture(scope="module")
+def model(tmp_path_factory):
+    return build_model(DESIGN, CONSTANTS, cache_dir=tmp_path_factory.mktemp("fe"))
+
+
+@pytest.fixture(scope="module")
+def grid(model):
+    """A coarse grid (every comparison is on the same grid)."""
+    return frequency_grid(model.variant(VARIANT), points_per_bandwidth=0.5, f_max=60.0)
+
+
+def _changed(diagram, values):
+    out = diagram.copy()
+    for ref, value in values.items():
+        block, param = ref.split(".")
+        out.replace(out.block(block).with_parameters(**{param: value}))
+    return out
+
+
+@pytest.fixture(scope="module")
+def sweep(model, grid):
+    return BlockSweep(model.variant(VARIANT), ["iso.corner_hz", "oc.bandwidth_hz", "sn.corner_hz"],
+                      grid)  # fmt: skip
+
+
+@pytest.mark.parametrize("values", [
+    {}, {"iso.corner_hz": 2.5}, {"oc.bandwidth_hz": 30.0, "sn.corner_hz": 30.0},
+    {"iso.corner_hz": 22.0, "oc.bandwidth_hz": 180.0, "sn.corner_hz": 180.0},
+])  # fmt: skip
+def test_block_sweep_equals_engine(model, grid, sweep, values):
+    ref = analyze(_changed(model.variant(VARIANT), values), grid, modal=False,
+                  check_stability=False)  # fmt: skip
+    point = sweep.evaluate(values)
+    assert np.max(np.abs(point.rms / ref.rms - 1)) < 1e-10
+
+
+def test_block_gradients_equal_finite_differences(model, grid, sweep):
+    values = {"iso.corner_hz": 4.0, "oc.bandwidth_hz": 60.0, "sn.corner_hz": 60.0}
+    point = sweep.evaluate(values, gradient=True)
+    for k, ref in enumerate(sweep.parameters):
+        h = 1e-4 * values[ref]
+        plus = analyze(_changed(model.variant(VARIANT), {**values, ref: values[ref] + h}), grid,
+                       modal=False, check_stability=False)  # fmt: skip
+        minus = analyze(_changed(model.variant(VARIANT), {**values, ref: values[ref] - h}), grid,
+                        modal=False, check_stability=False)  # fmt: skip
+        fd = (plus.rms - minus.rms) / (2 * h)
+        scale = np.abs(fd).max()
+        assert np.max(np.abs(point.d_rms[:, k] - fd)) < 1e-4 * scale, ref
+
+
+def test_trends_isolator_and_bandwidth(model, grid):
+    """Lower isolator corner and higher control bandwidth improve every metric."""
+    ev = TradeEvaluator(model, VARIANT, ["isolator_corner_hz", "oc_bandwidth_hz"], grid)
+    # corners below this model's 20 Hz modal cutoff: above it the isolator's resonant peak
+    # (damping 0.4) moves off the last modes and RMS falls again (measured: at 25 Hz)
+    for corner in (1.0, 5.0, 10.0, 15.0):
+        for bw in (10.0, 50.0, 100.0, 200.0):
+            _, d = ev([corner, bw])
+            assert np.all(d[:, 0] > 0), (corner, bw)
+            assert np.all(d[:, 1] < 0), (corner, bw)
+
+
+def test_contour_following_matches_grid(model, grid):
+    ev = TradeEvaluator(model, VARIANT, ["isolator_corner_hz", "oc_bandwidth_hz"], grid)
+    iso = isoperformance_grid(model, VARIANT, np.geomspace(1, 15, 3), np.geomspace(10, 200, 3),
+                              grid)  # fmt: skip
+    z = iso.of("OPD13")
+    level = float(np.sqrt(z.min() * z.max()))
+    start = [5.0, float(np.sqrt(10 * 200))]
+    path = follow_contour(ev, "OPD13", level, start, [(1, 25), (10, 200)], step=0.5, max_points=5)
+    assert path.points.shape[0] > 3
+    assert np.max(np.abs(path.residual)) < 1e-6
+    # an independent evaluation (no gradient) at every followed point
+    for c, b in path.points:
+        rms, _ = ev([c, b], gradient=False)
+        assert abs(rms[ev.output_names.index("OPD13")] / level - 1) < 1e-5
+
+
+@pytest.fixture(scope="module")
+def exact_model(model):
+    """The model with dense (exact) modes, so FE finite differences are not solver noise."""
+    return with_solution(model, structural_solution(DESIGN, CONSTANTS, model.options.structure,
+                                                    "dense"))  # fmt: skip
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("field", ["truss_modulus", "truss_density", "element_radius",
+                                   "mirror_modulus"])  # fmt: skip
+def test_fe_gradient_equals_full_reanalysis(exact_model, grid, field):
+    sens = fe_sensitivities(exact_model, [field])
+    grad = fe_rms_gradient(exact_model, VARIANT, sens, grid)
+    fd = []
+    for h in (1e-5, 5e-6):
+        plus = reanalyze(exact_model, VARIANT, field, 1 + h, grid, solver="dense")
+        minus = reanalyze(exact_model, VARIANT, field, 1 - h, grid, solver="dense")
+        fd.append((plus.rms - minus.rms) / (2 * h))
+    rich = (4 * fd[1] - fd[0]) / 3
+    for kind in ("OPD", "DWT", "DBS"):
+        rows = [i for i, n in enumerate(grad.output_names) if n.startswith(kind)]
+        scale = np.abs(rich[rows]).max()
+        assert np.max(np.abs(grad.d_rms[rows, 0] - rich[rows])) < 1e-4 * scale, kind
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("ds", [-0.2, 0.2])
+def test_reduced_basis_against_full_resolve(exact_model, grid, ds):
+    sens = fe_sensitivities(exact_model, ["truss_modulus"])
+    basis = reduced_basis(sens, exact_model.solution.modes)
+    modes = reduced_modes(exact_model, basis, sens, [ds])
+    full = structural_solution(*scaled(DESIGN, CONSTANTS, "truss_modulus", 1 + ds),
+                               exact_model.options.structure, "dense")  # fmt: skip
+    n = min(modes.n_modes, full.modes.n_modes) - 1
+    f_red, f_full = modes.frequencies_hz[6:n], full.modes.frequencies_hz[6:n]
+    assert np.max(np.abs(f_red / f_full - 1)) < 5e-3
+    plant, acs = plant_and_acs(exact_model, modes, np.diag(exact_model.solution.inertia))
+    diagram = exact_model.variant(VARIANT).copy()
+    diagram.replace(plant)
+    diagram.replace(acs)
+    red = analyze(diagram, grid, modal=False, check_stability=False)
+    ref = reanalyze(exact_model, VARIANT, "truss_modulus", 1 + ds, grid, solver="dense")
+    assert np.max(np.abs(red.rms / ref.rms - 1)) < 1e-2
+
+
+def test_unknown_field_is_named():
+    with pytest.raises(DesignError, match="no_such_field"):
+        scaled(DESIGN, CONSTANTS, "no_such_field", 1.1)
+    parser = argparse.ArgumentParser()
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--design", default=None)
+    common.add_argument("--cache", default=None)
+    common.add_argument("--quiet", action="store_true")
+    add_sweep_parser(parser.add_subparsers(dest="command"), common)
+    args = parser.parse_args(["sweep", "no_such_field", "1", "2", "3", "--quiet"])
+    with pytest.raises(DesignError, match="no_such_field"):
+        args.func(args)
+
+
+def test_taper_keeps_truss_mass():
+    from tpf_sci.spacecraft import build_spacecraft
+    from tpf_sci.trades import taper_design
+
+    base = DesignVector(n_bays=8, element_radius=0.01016, frame_width=1.0, frame_height=1.0)
+    tapered = taper_design(0.4, base, CONSTANTS)
+    m0 = build_spacecraft(base, CONSTANTS).component_masses["truss"]
+    m1 = build_spacecraft(tapered, CONSTANTS).component_masses["truss"]
+    assert abs(m1 / m0 - 1) < 1e-12
+    assert tapered.frame_width[0] == pytest.approx(0.6) and tapered.frame_width[4] == pytest.approx(
+        1.4
+    )
