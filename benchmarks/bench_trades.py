@@ -1,0 +1,73 @@
+"""Timing of the trades (issue 8), all methods in the same run.
+
+1. A 100-point isolator-corner sweep with `TradeEvaluator` (one cached cut, gradients at every
+   point) versus independent `run_simulation` calls (timed on a sample and extrapolated).
+2. The 1000-point truss-modulus sweep with the reduced basis (timed on a sample) versus full FE
+   re-solves (one timed, extrapolated).
+
+Usage: ``python benchmarks/bench_trades.py [--small] [--sample N]``; ``--small`` uses the
+reduced-size model of the tests (n_bays 8, mesh_res 1, f_max 20 Hz).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from tpf_sci.design import ConstantsVector, DesignVector
+from tpf_sci.simulation import build_model, run_simulation
+from tpf_sci.trades import TradeEvaluator, fe_sensitivities, reduced_basis, reduced_modes, scaled
+from tpf_sci.trades.fe import structural_solution
+
+VARIANT = "CL_ISO_ACS_SN_OC"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--small", action="store_true")
+    ap.add_argument("--sample", type=int, default=3, help="run_simulation calls timed")
+    args = ap.parse_args()
+    if args.small:
+        d = DesignVector(n_bays=8, element_radius=0.01016, frame_width=1.0, frame_height=1.0)
+        c = ConstantsVector(mesh_res=1, f_max_hz=20.0)
+    else:
+        d, c = DesignVector(), ConstantsVector()
+    model = build_model(d, c)
+    print(f"grid {len(model.grid)} points, {model.solution.modes.n_modes} modes")
+    corners = np.linspace(1, 25, 100)
+    t = time.perf_counter()
+    ev = TradeEvaluator(model, VARIANT, ["isolator_corner_hz"])
+    t_cut = time.perf_counter() - t
+    t = time.perf_counter()
+    for corner in corners:
+        ev([corner])
+    t_sweep = time.perf_counter() - t
+    t = time.perf_counter()
+    for corner in corners[: args.sample]:
+        run_simulation(d.replace(isolator_corner_hz=float(corner)), c, variants=[VARIANT])
+    t_run = (time.perf_counter() - t) / args.sample
+    print(f"isolator sweep: cut {t_cut:.2f} s + 100 points {t_sweep:.2f} s (with gradients); "
+          f"run_simulation {t_run:.2f} s/call -> 100 calls {100 * t_run:.1f} s; "
+          f"ratio {100 * t_run / (t_cut + t_sweep):.1f}x")  # fmt: skip
+    t = time.perf_counter()
+    sens = fe_sensitivities(model, ["truss_modulus"])
+    basis = reduced_basis(sens, model.solution.modes)
+    t_basis = time.perf_counter() - t
+    scales = np.linspace(0.8, 1.2, 1000)
+    t = time.perf_counter()
+    for s in scales[:: 1000 // 20]:
+        reduced_modes(model, basis, sens, [s - 1])
+    t_red = (time.perf_counter() - t) / 20
+    t = time.perf_counter()
+    structural_solution(*scaled(d, c, "truss_modulus", 1.01), model.options.structure, "sparse")
+    t_full = time.perf_counter() - t
+    print(f"modulus sweep: basis {basis.size} vectors built in {t_basis:.1f} s; reduced solve "
+          f"{t_red:.3f} s/point -> 1000 points {t_basis + 1000 * t_red:.0f} s; full FE re-solve "
+          f"{t_full:.1f} s/point -> 1000 points {1000 * t_full:.0f} s; ratio "
+          f"{1000 * t_full / (t_basis + 1000 * t_red):.1f}x (eigen-solutions only)")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
