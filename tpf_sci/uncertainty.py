@@ -7,11 +7,15 @@ Uncertain parameters (`PARAMETERS`), each mapped onto the integrated diagram of
 - ``sensor_noise``: factor on the sensor-noise RMS levels (the ``sn`` source's ``level``;
   1 = half the requirements, thesis 5.2);
 - ``wheel_speed_max_rpm``: upper end of the uniform wheel-speed range (the RWA source is rebuilt);
-- ``truss_modulus``: truss Young's modulus, Pa (the FE model is regenerated and re-solved for
-  each sample: exact, and as costly as a new design).
+- ``truss_modulus``: truss Young's modulus, Pa. With `ReanalysisData` as the shared data (what
+  `run_uncertainty` builds, ``truss_method="reduced"``), by the reduced-basis reanalysis of
+  `tpf_sci.trades.fe` (nominal modes and their modulus derivatives as the basis; plant and ACS
+  rebuilt); with a bare model (``truss_method="full"``), the FE model is regenerated and re-solved
+  for each sample: exact, and as costly as a new design.
 
-`TPFUncertaintyModel` is the work function ``params -> {output: RMS}`` (SI units); the nominal
-`tpf_sci.simulation.TPFModel` is the shared data, broadcast once to every worker. Each sample gets
+`TPFUncertaintyModel` is the work function ``params -> {output: RMS}`` (SI units); the shared
+data, broadcast once to every worker, is the nominal `tpf_sci.simulation.TPFModel` or a
+`ReanalysisData` holding it with the reduced basis. Each sample gets
 its own frequency grid (`blocks.freqgrid.frequency_grid` with the model's density) whenever the
 modal content or the disturbance band changes, so each RMS is converged; with nominal values the
 evaluation is exactly that of `run_simulation`. `TPFUncertaintyModel.gradient` gives the analytic
@@ -57,6 +61,7 @@ from tpf_sci.integrated import OUTPUTS, components_of, select_variant
 __all__ = [
     "DEFAULT_VARIANT",
     "PARAMETERS",
+    "ReanalysisData",
     "TPFUncertaintyModel",
     "UncertaintyReport",
     "add_uncertainty_parser",
@@ -89,6 +94,37 @@ def requirements(constants: ConstantsVector) -> dict[str, float]:
 
 
 @dataclass(frozen=True)
+class ReanalysisData:
+    """Shared data with a reduced basis for the truss modulus (`tpf_sci.trades.fe`).
+
+    Attributes
+    ----------
+    model : TPFModel
+        The nominal model.
+    sensitivities : FESensitivities
+        Modal sensitivities to a scale factor on ``truss_modulus``.
+    basis : ReducedBasis
+        Nominal modes and their derivatives.
+    """
+
+    model: Any
+    sensitivities: Any
+    basis: Any
+
+    @classmethod
+    def build(cls, model: Any) -> ReanalysisData:
+        """Sensitivities and reduced basis of ``model`` for the truss modulus."""
+        from tpf_sci.trades.fe import fe_sensitivities, reduced_basis
+
+        sens = fe_sensitivities(model, ["truss_modulus"])
+        return cls(model, sens, reduced_basis(sens, model.solution.modes))
+
+
+def _model_of(shared: Any) -> Any:
+    return shared.model if isinstance(shared, ReanalysisData) else shared
+
+
+@dataclass(frozen=True)
 class TPFUncertaintyModel:
     """Work function: uncertain parameters -> RMS of the 15 outputs of one variant.
 
@@ -115,12 +151,21 @@ class TPFUncertaintyModel:
                 f"sensor_noise has no effect on variant {self.variant} (no sensor noise)"
             )
 
-    def evaluate(self, params: Mapping[str, float], model: Any):
-        """``(variant diagram, grid)`` of the model with the parameters applied."""
+    def evaluate(self, params: Mapping[str, float], shared: Any):
+        """``(variant diagram, grid)`` of the model with the parameters applied.
+
+        ``shared`` is a `TPFModel` or a `ReanalysisData` (see the module notes).
+        """
         self.check(list(params))
-        if "truss_modulus" in params:
-            model = _regenerate(model, truss_modulus=float(params["truss_modulus"]))
+        model = _model_of(shared)
         full = model.full.copy()
+        if "truss_modulus" in params:
+            modulus = float(params["truss_modulus"])
+            if isinstance(shared, ReanalysisData):
+                _reduced_structure(full, shared, modulus)
+            else:
+                model = _regenerate(model, truss_modulus=modulus)
+                full = model.full.copy()
         if "modal_damping" in params:
             plant = full.block("plant")
             _require(plant, "zeta")
@@ -162,6 +207,20 @@ class TPFUncertaintyModel:
             for out in grad:
                 grad[out][p] = (up[out] - down[out]) / (2 * h)
         return grad
+
+
+def _reduced_structure(full: Any, shared: ReanalysisData, modulus: float) -> None:
+    from tpf_sci.trades.fe import plant_and_acs, reduced_modes
+
+    model = shared.model
+    if not (math.isfinite(modulus) and modulus > 0):
+        raise UncertaintyError(f"truss_modulus must be finite and > 0, got {modulus}")
+    ds = modulus / model.design.truss_modulus - 1.0
+    modes = reduced_modes(model, shared.basis, shared.sensitivities, [ds])
+    inertia = np.diag(model.solution.inertia) + shared.sensitivities.d_inertia[0] * ds
+    plant, acs = plant_and_acs(model, modes, inertia)
+    full.replace(plant)
+    full.replace(acs)
 
 
 def _require(block: Any, parameter: str) -> None:
@@ -334,6 +393,7 @@ def run_uncertainty(
     progress: bool | None = None,
     cache_dir: str | None = None,
     points_per_bandwidth: float | None = None,
+    truss_method: str = "reduced",
 ) -> UncertaintyReport:
     """Monte Carlo (and first-order) uncertainty of every RMS output of one variant.
 
@@ -350,6 +410,9 @@ def run_uncertainty(
         See `blocks.uncertainty.monte_carlo` (``store_dir`` makes the study resumable).
     with_first_order : bool
         Also propagate to first order with the gradients at the parameter means.
+    truss_method : {"reduced", "full"}
+        How a ``truss_modulus`` sample is analysed: reduced-basis reanalysis (default) or a new
+        FE solve per sample.
     confidence, interval :
         Confidence level and interval (``"wilson"`` or ``"clopper-pearson"``) of the
         probabilities of meeting the requirements.
@@ -365,21 +428,28 @@ def run_uncertainty(
             else SimulationOptions(points_per_bandwidth=points_per_bandwidth)
         )
         model = build_model(design, constants, options=opts, cache_dir=cache_dir)
+    if truss_method not in ("reduced", "full"):
+        raise UncertaintyError(f"truss_method must be 'reduced' or 'full', got {truss_method!r}")
+    shared = (
+        ReanalysisData.build(model)
+        if "truss_modulus" in distributions and truss_method == "reduced"
+        else model
+    )
     mc = monte_carlo(
         func,
         distributions,
         n_samples,
-        shared=model,
+        shared=shared,
         seed=seed,
         method=method,
         backend=backend,
         store_dir=store_dir,
         chunk_size=chunk_size,
         progress=progress,
-        shared_fingerprint=model_fingerprint(model),
+        shared_fingerprint=f"{model_fingerprint(model)}:{truss_method}",
     )
     fo = (
-        first_order(func, distributions, gradient=func.gradient, shared=model)
+        first_order(func, distributions, gradient=func.gradient, shared=shared)
         if (with_first_order)
         else None
     )
@@ -403,7 +473,8 @@ def add_uncertainty_parser(subparsers: Any, parents: Sequence[argparse.ArgumentP
     (50), ``--seed`` (0), ``--method random|lhs``, ``--backend serial|processes[:N]|dask[:N]|
     tcp://host:port``, ``--store DIR`` (resumable chunk files), ``--chunk-size`` (4),
     ``--confidence`` (0.95), ``--interval wilson|clopper-pearson``, ``--no-first-order``,
-    ``--points-per-bandwidth`` (grid density, default the simulation's), ``--json``,
+    ``--points-per-bandwidth`` (grid density, default the simulation's), ``--truss-method
+    reduced|full``, ``--json``,
     ``--no-progress``; and, unless given through ``parents``, ``--design FILE.toml``,
     ``--cache DIR``, ``--quiet``. Sets ``func=uncertainty_main``.
     """
@@ -432,6 +503,8 @@ def add_uncertainty_parser(subparsers: Any, parents: Sequence[argparse.ArgumentP
     p.add_argument("--interval", choices=("wilson", "clopper-pearson"), default="wilson")
     p.add_argument("--no-first-order", action="store_true")
     p.add_argument("--points-per-bandwidth", type=float, default=None)
+    p.add_argument("--truss-method", choices=("reduced", "full"), default="reduced",
+                   help="truss_modulus samples: reduced basis or a new FE solve")  # fmt: skip
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=uncertainty_main)
@@ -488,6 +561,7 @@ def uncertainty_main(args: argparse.Namespace) -> None:
             progress=False if (args.no_progress or args.quiet) else None,
             cache_dir=args.cache,
             points_per_bandwidth=args.points_per_bandwidth,
+            truss_method=args.truss_method,
         )
     finally:
         backend.close()

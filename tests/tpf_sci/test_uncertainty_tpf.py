@@ -18,6 +18,7 @@ from blocks.uncertainty import LogNormal, Normal, UncertaintyError, Uniform
 from tpf_sci.design import ConstantsVector, DesignVector, save_design
 from tpf_sci.integrated import OUTPUTS
 from tpf_sci.uncertainty import (
+    ReanalysisData,
     TPFUncertaintyModel,
     add_uncertainty_parser,
     parse_params,
@@ -151,10 +152,22 @@ def test_command_line(model, cache, tmp_path, capsys):
     assert 0.0 <= low <= high <= 1.0
 
 
-@pytest.mark.slow
-def test_truss_modulus_regenerates_the_structure(model, func):
-    nominal = func({"truss_modulus": DESIGN.truss_modulus}, model)
+def test_truss_modulus_by_reduced_basis_at_nominal(model, func):
+    shared = ReanalysisData.build(model)
+    nominal = func({"truss_modulus": DESIGN.truss_modulus}, shared)
     reference = analyze(model.variant(func.variant), model.grid).rms
-    np.testing.assert_allclose([nominal[o] for o in OUTPUTS], reference, rtol=1e-6)
-    stiffer = func({"truss_modulus": 1.2 * DESIGN.truss_modulus}, model)
-    assert any(not math.isclose(stiffer[o], nominal[o], rel_tol=1e-3) for o in OUTPUTS)
+    np.testing.assert_allclose([nominal[o] for o in OUTPUTS], reference, rtol=1e-5)
+
+
+@pytest.mark.slow
+def test_truss_modulus_reduced_basis_against_full_regeneration(model, func):
+    """Measured on this model: 1e-7 at nominal, 5e-5 at +10%; at -10% a mode entering the
+    15 Hz band (absent from the basis) makes the two differ by 3.5%."""
+    shared = ReanalysisData.build(model)
+    for scale, tol in ((1.0, 1e-6), (1.1, 1e-3)):
+        params = {"truss_modulus": scale * DESIGN.truss_modulus}
+        reduced, full = func(params, shared), func(params, model)
+        for o in OUTPUTS:
+            assert math.isclose(reduced[o], full[o], rel_tol=tol), (scale, o)
+    stiffer = func({"truss_modulus": 1.2 * DESIGN.truss_modulus}, shared)
+    assert any(not math.isclose(stiffer[o], reduced[o], rel_tol=1e-3) for o in OUTPUTS)
