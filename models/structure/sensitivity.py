@@ -1,4 +1,4 @@
-"""Eigenvalue and mode-shape derivatives of ``K phi = lambda M phi`` (Nelson's method, bordered form).
+"""Eigenvalue and mode-shape derivatives of ``K phi = lambda M phi`` (Nelson's method, bordered).
 
 For a simple eigenpair ``(lambda_k, phi_k)`` with ``phi_k^T M phi_k = 1`` and matrix derivatives
 ``dK, dM`` with respect to a parameter ``p``::
@@ -79,8 +79,8 @@ def _sparse(A: Matrix | None, n: int) -> sp.csc_matrix:
 def modal_sensitivities(
     K: Matrix,
     M: Matrix,
-    dK: Matrix | None | Sequence[Matrix | None],
-    dM: Matrix | None | Sequence[Matrix | None],
+    dK: Matrix | Sequence[Matrix | None] | None,
+    dM: Matrix | Sequence[Matrix | None] | None,
     eigenvalues: np.ndarray,
     shapes: np.ndarray,
     n_rigid: int = 0,

@@ -108,8 +108,9 @@ def block_sweep(
     """RMS of all outputs and their analytic gradient versus one block field."""
     ev = TradeEvaluator(model, variant, [field], grid)
     out = [ev([v]) for v in values]
-    return SweepResult(field, variant, np.asarray(values, float), ev.output_names,
-                       np.array([o[0] for o in out]), np.array([o[1][:, 0] for o in out]))  # fmt: skip
+    rms = np.array([o[0] for o in out])
+    d_rms = np.array([o[1][:, 0] for o in out])
+    return SweepResult(field, variant, np.asarray(values, float), ev.output_names, rms, d_rms)
 
 
 @dataclass(frozen=True)

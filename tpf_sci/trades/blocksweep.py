@@ -1,4 +1,4 @@
-"""Block-parameter sweeps that reuse everything that does not change (thesis 7.2, Figs. 7-5 to 7-10).
+"""Block-parameter sweeps reusing everything that does not change (thesis 7.2, Figs. 7-5 to 7-10).
 
 The diagram is cut at the swept blocks: with ``d`` the stochastic inputs, ``v`` the swept
 blocks' outputs (treated as injections) and ``u`` their inputs, one composition of the rest of
@@ -149,7 +149,7 @@ class BlockSweep:
         return {
             p: self.diagram.block(b).parameters[q]
             for p, (b, q) in zip(self.parameters, self._refs, strict=True)
-        }  # noqa: E501
+        }
 
     def evaluate(
         self, values: Mapping[str, float] | None = None, gradient: bool = False

@@ -120,8 +120,8 @@ class FESensitivities:
 
     fields: tuple[str, ...]
     matrices: StructuralMatrices
-    dK: tuple[sp.csc_matrix, ...]
-    dM: tuple[sp.csc_matrix, ...]
+    dK: tuple[sp.csc_matrix, ...]  # noqa: N815 (the matrices' names)
+    dM: tuple[sp.csc_matrix, ...]  # noqa: N815
     modal: tuple[ModalSensitivity, ...]
     shapes: np.ndarray
     d_inertia: np.ndarray
@@ -260,8 +260,7 @@ def fe_rms_gradient(
     T = sens.matrices.T
     zeta = plant.zeta
     directions = []
-    for k, field in enumerate(sens.fields):
-        ms = sens.modal[k]
+    for k, ms in enumerate(sens.modal):
         dphi_in = T[rows_in] @ ms.d_shapes
         dphi_out = T[rows_out] @ ms.d_shapes
         direction = {"plant": _plant_derivative(plant, ms, dphi_in, dphi_out, zeta)}
@@ -276,7 +275,7 @@ def fe_rms_gradient(
 def _plant_derivative(plant, ms: ModalSensitivity, dphi_in, dphi_out, zeta):
     omega, phi_in, phi_out = plant.omega, plant.phi_in, plant.phi_out
 
-    def dH(f: np.ndarray) -> np.ndarray:
+    def d_response(f: np.ndarray) -> np.ndarray:
         g = modal_transfer(omega, zeta, f)
         w = 2 * np.pi * f[:, None]
         dg = -(g**2) * (ms.d_eigenvalues[None] + 2j * zeta[None] * w * ms.d_omega[None])
@@ -286,17 +285,17 @@ def _plant_derivative(plant, ms: ModalSensitivity, dphi_in, dphi_out, zeta):
             + np.einsum("ok,fk,ik->foi", phi_out, dg, phi_in, optimize=True)
         )
 
-    return dH
+    return d_response
 
 
 def _acs_derivative(acs, model, d_f1: float, d_inertia: np.ndarray):
     d_bw = model.design.acs_bandwidth_factor * d_f1
 
-    def dH(f: np.ndarray) -> np.ndarray:
+    def d_response(f: np.ndarray) -> np.ndarray:
         per_axis = np.einsum("fii->fi", acs.response(f)) * (d_inertia / acs.inertia)[None]
         return d_bw * acs.response_derivative(f, "bandwidth_hz") + per_axis[:, :, None] * np.eye(3)
 
-    return dH
+    return d_response
 
 
 def reduced_basis(sens: FESensitivities, modes: Modes) -> ReducedBasis:

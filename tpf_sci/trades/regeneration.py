@@ -67,7 +67,7 @@ def _values_of(design, constants, field: str, value: float):
                 return scaled(design, constants, field, value)
             if isinstance(current, bool) or not isinstance(current, int | float):
                 raise DesignError(f"field {field!r} is not numeric")
-            new = int(round(value)) if isinstance(current, int) else float(value)
+            new = round(value) if isinstance(current, int) else float(value)
             changed = vec.replace(**{field: new}) if kind == "d" else _replace(vec, field, new)
             return (changed, constants) if kind == "d" else (design, changed)
     raise DesignError(f"unknown design or constants field {field!r}")
