@@ -380,7 +380,7 @@ def progress_bar(total: int, enabled: bool | None, description: str):
 
     if enabled is None:
         enabled = sys.stderr.isatty() and not os.environ.get("CI")
-    return tqdm(total=total, disable=not enabled, desc=description, unit="pt", leave=False)
+    return tqdm(total=total, disable=not enabled, desc=description, unit="pt", leave=True)
 
 
 def _check_count(name: str, value: Any, minimum: int) -> int:

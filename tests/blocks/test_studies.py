@@ -210,3 +210,11 @@ def test_invalid_input_is_named(kwargs, match):
     args = {"func": counted, "points": [(0.0, 0.5)], "backend": SerialBackend()} | kwargs
     with pytest.raises(ExecutionError, match=match):
         run_study(args.pop("func"), args.pop("points"), 1.0, **args)
+
+
+def test_progress_bar_counts_every_point(points, capsys):
+    run_study(counted, points, 2.0, chunk_size=CHUNK, seed=SEED, progress=True)
+    err = capsys.readouterr().err
+    assert "33/33" in err and "[serial]" in err
+    run_study(counted, points, 2.0, chunk_size=CHUNK, seed=SEED, progress=False)
+    assert capsys.readouterr().err == ""
