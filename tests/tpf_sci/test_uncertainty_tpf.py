@@ -50,45 +50,49 @@ def func():
     return TPFUncertaintyModel()
 
 
-def test_nominal_parameters_reproduce_the_simulation(model, func):
-    reference = analyze(model.variant(func.variant), model.grid)
+@pytest.fixture(scope="module")
+def reference(model, func):
+    """RMS of the nominal model as `run_simulation` computes it."""
+    return analyze(model.variant(func.variant), model.grid).rms
+
+
+def test_nominal_parameters_reproduce_the_simulation(model, func, reference):
     values = func({"modal_damping": CONSTANTS.modal_damping, "sensor_noise": 1.0}, model)
-    np.testing.assert_allclose([values[o] for o in OUTPUTS], reference.rms, rtol=1e-12)
+    np.testing.assert_allclose([values[o] for o in OUTPUTS], reference, rtol=1e-12)
 
 
-def test_sensor_noise_adds_variance_quadratically(model, func):
-    """Independent sources: rms^2(L) = A + L^2 B, so three levels pin the third value."""
-    r = {lv: func({"sensor_noise": lv}, model) for lv in (0.5, 1.0, 2.0)}
-    for o in ("OPD12", "DWTx13", "DBSy14"):
+def test_sensor_noise_variance_and_gradient(model, func, reference):
+    """Independent sources: rms^2(L) = A + L^2 B, so two more levels pin the third value and the
+    analytic d rms / d L = L B / rms."""
+    r = {lv: func({"sensor_noise": lv}, model) for lv in (0.5, 2.0)}
+    r[1.0] = dict(zip(OUTPUTS, reference, strict=True))
+    grad = func.gradient({"sensor_noise": 1.0}, model)
+    for o in OUTPUTS:
         b = (r[1.0][o] ** 2 - r[0.5][o] ** 2) / (1.0 - 0.25)
         a = r[1.0][o] ** 2 - b
         assert b > 0
         assert math.isclose(r[2.0][o] ** 2, a + 4.0 * b, rel_tol=1e-9)
+        assert math.isclose(grad[o]["sensor_noise"], b / r[1.0][o], rel_tol=1e-9)
 
 
-def test_analytic_gradient_matches_fixed_grid_differences(model, func):
-    params = {"modal_damping": CONSTANTS.modal_damping, "sensor_noise": 1.0}
-    grad = func.gradient(params, model)
+def test_damping_gradient_matches_fixed_grid_differences(model, func):
+    grad = func.gradient({"modal_damping": CONSTANTS.modal_damping}, model)
     diagram = model.variant(func.variant)
 
-    def rms(block, **value):
+    def rms(zeta):
         d = diagram.copy()
-        d.replace(d.block(block).with_parameters(**value))
-        return analyze(d, model.grid).rms
+        d.replace(d.block("plant").with_parameters(zeta=zeta))
+        return analyze(d, model.grid, modal=False).rms
 
-    h = 1e-3 * CONSTANTS.modal_damping
-    z = CONSTANTS.modal_damping
-    fd_zeta = (rms("plant", zeta=z + h) - rms("plant", zeta=z - h)) / (2 * h)
-    fd_level = (rms("sn", level=1.01) - rms("sn", level=0.99)) / 0.02
+    z, h = CONSTANTS.modal_damping, 1e-3 * CONSTANTS.modal_damping
+    fd_zeta = (rms(z + h) - rms(z - h)) / (2 * h)
     for i, o in enumerate(OUTPUTS):
         assert math.isclose(grad[o]["modal_damping"], fd_zeta[i], rel_tol=1e-4)
-        assert math.isclose(grad[o]["sensor_noise"], fd_level[i], rel_tol=1e-4)
         assert grad[o]["modal_damping"] < 0, "more damping, less RMS"
 
 
-def test_wheel_speed_range_rebuilds_the_disturbance(model, func):
+def test_wheel_speed_range_rebuilds_the_disturbance(model, func, reference):
     nominal = func({"wheel_speed_max_rpm": CONSTANTS.wheel_speed_max_rpm}, model)
-    reference = analyze(model.variant(func.variant), model.grid).rms
     np.testing.assert_allclose([nominal[o] for o in OUTPUTS], reference, rtol=1e-3)
     slower = func({"wheel_speed_max_rpm": 1500.0}, model)
     assert any(not math.isclose(slower[o], nominal[o], rel_tol=1e-3) for o in OUTPUTS)
@@ -152,10 +156,9 @@ def test_command_line(model, cache, tmp_path, capsys):
     assert 0.0 <= low <= high <= 1.0
 
 
-def test_truss_modulus_by_reduced_basis_at_nominal(model, func):
+def test_truss_modulus_by_reduced_basis_at_nominal(model, func, reference):
     shared = ReanalysisData.build(model)
     nominal = func({"truss_modulus": DESIGN.truss_modulus}, shared)
-    reference = analyze(model.variant(func.variant), model.grid).rms
     np.testing.assert_allclose([nominal[o] for o in OUTPUTS], reference, rtol=1e-5)
 
 
