@@ -1,15 +1,16 @@
-"""Eigenvalue and mode-shape derivatives of ``K phi = lambda M phi`` (Nelson's method, bordered).
+"""Eigenvalue and mode-shape derivatives of ``K phi = lambda M phi`` (Nelson's method).
 
 For a simple eigenpair ``(lambda_k, phi_k)`` with ``phi_k^T M phi_k = 1`` and matrix derivatives
 ``dK, dM`` with respect to a parameter ``p``::
 
     d lambda_k = phi_k^T (dK - lambda_k dM) phi_k
-    [K - lambda_k M   -M phi_k] [d phi_k ]   [-(dK - lambda_k dM) phi_k]
-    [-(M phi_k)^T        0    ] [d lambda] = [ 1/2 phi_k^T dM phi_k    ]
+    (K - lambda_k M) v = -(dK - lambda_k dM) phi_k + d lambda_k M phi_k,   v_j = 0
+    d phi_k = v + c phi_k,   c = -phi_k^T M v - 1/2 phi_k^T dM phi_k
 
-The bordered matrix is nonsingular exactly when ``lambda_k`` is simple; its solution is Nelson's
-derivative with the normalisation kept (``d(phi^T M phi) = 0``) and needs no other mode, so it
-is exact for a truncated modal set. One sparse LU per mode serves every parameter.
+(Nelson 1976): the singular system is made regular by pinning the DOF ``j`` where the mode is
+largest, and ``c`` restores the normalisation ``d(phi^T M phi) = 0``. It needs no other mode, so
+it is exact for a truncated modal set; one sparse LU per mode serves every parameter. The
+eigenpairs must be accurate: the result inherits their residual.
 
 Rigid-body modes (the first ``n_rigid``, ``lambda = 0``): a parameter that keeps rigid motions
 strain-free (``dK Phi_r = 0``: any stiffness of a free structure) leaves them at zero frequency,
@@ -148,23 +149,30 @@ def _rigid(dK, dM, phi_r: np.ndarray, tol: float, out: np.ndarray) -> None:
 
 
 def _flexible(K, M, dKs, dMs, lam_k, phi_k, Mphi_k, k, d_lam_k, d_phi_k) -> None:
+    """Nelson's method: pin the largest DOF of the mode, solve the sparse remainder of
+    ``(K - lambda M) v = -(dK - lambda dM) phi + d lambda M phi``, then add ``c phi`` to keep the
+    normalisation. Pinning keeps the system sparse (a dense border would fill the LU)."""
     n = K.shape[0]
-    border = sp.csc_matrix(-Mphi_k[:, None])
-    A = sp.bmat([[K - lam_k * M, border], [border.T, None]], format="csc")
-    rhs = np.zeros((n + 1, len(dKs)))
+    j = int(np.argmax(np.abs(phi_k) * np.sqrt(np.abs(M.diagonal()) + 1e-300)))
+    keep = np.r_[0:j, j + 1 : n]
+    A = (K - lam_k * M)[keep][:, keep].tocsc()
+    rhs = np.zeros((n, len(dKs)))
     for p, (dK, dM) in enumerate(zip(dKs, dMs, strict=True)):
         F = dK @ phi_k - lam_k * (dM @ phi_k)
-        rhs[:n, p] = -F
-        rhs[n, p] = 0.5 * phi_k @ (dM @ phi_k)
+        d_lam_k[p] = phi_k @ F
+        rhs[:, p] = -F + d_lam_k[p] * Mphi_k
     try:
-        sol = spla.splu(A).solve(rhs)
+        sol = spla.splu(A).solve(rhs[keep])
     except RuntimeError as exc:
         raise FEError(
-            f"mode {k}: bordered system singular (repeated eigenvalue {lam_k:.6g}); "
+            f"mode {k}: Nelson system singular (repeated eigenvalue {lam_k:.6g}); "
             "derivatives of degenerate modes are not unique"
         ) from exc
-    d_phi_k[:] = sol[:n].T
-    d_lam_k[:] = sol[n]
+    v = np.zeros((n, len(dKs)))
+    v[keep] = sol
+    for p, dM in enumerate(dMs):
+        c = -(Mphi_k @ v[:, p]) - 0.5 * phi_k @ (dM @ phi_k)
+        d_phi_k[p] = v[:, p] + c * phi_k
 
 
 def matrix_derivatives(

@@ -126,8 +126,13 @@ def exact_model(model):
 def test_fe_gradient_equals_full_reanalysis(exact_model, grid, field):
     sens = fe_sensitivities(exact_model, [field])
     grad = fe_rms_gradient(exact_model, VARIANT, sens, grid)
+    # step: the modes move by 2 % of a half-power bandwidth (a fixed small step drowns the
+    # weak mirror-modulus effect in eigen-solver rounding: its stiffness spans 1e11)
+    flex = exact_model.solution.modes.frequencies_hz[6:]
+    rate = np.abs(sens.d_frequencies_hz(field)[6:]) / flex
+    h0 = min(1e-2, 0.02 * CONSTANTS.modal_damping / rate.max())
     fd = []
-    for h in (1e-5, 5e-6):
+    for h in (h0, h0 / 2):
         plus = reanalyze(exact_model, VARIANT, field, 1 + h, grid, solver="dense")
         minus = reanalyze(exact_model, VARIANT, field, 1 - h, grid, solver="dense")
         fd.append((plus.rms - minus.rms) / (2 * h))

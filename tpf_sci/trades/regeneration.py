@@ -87,9 +87,11 @@ def design_sweep(
     variants: Sequence[str] = ("CL_ISO_ACS_SN_OC",),
     cache_dir=None,
     progress=None,
+    options=None,
 ) -> RegenerationSweep:
     """Regenerate and analyse at each value of ``field`` (absolute for a number, a uniform scale
-    factor for a vector field; ``field="taper"`` for `taper_design`)."""
+    factor for a vector field; ``field="taper"`` for `taper_design`); ``options`` is passed to
+    `tpf_sci.simulation.run_simulation`."""
     from tpf_sci.simulation import run_simulation
 
     design, constants = design or DesignVector(), constants or ConstantsVector()
@@ -100,7 +102,8 @@ def design_sweep(
             d, c = taper_design(value, design, constants), constants
         else:
             d, c = _values_of(design, constants, field, value)
-        res = run_simulation(d, c, variants=variants, cache_dir=cache_dir, progress=progress)
+        res = run_simulation(d, c, variants=variants, options=options, cache_dir=cache_dir,
+                             progress=progress)  # fmt: skip
         first.append(res.model.first_flexible_hz)
         mass.append(res.model.mass_breakdown["truss"])
         for v in variants:
