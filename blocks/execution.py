@@ -61,7 +61,7 @@ def point_rng(seed: int, index: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(index,)))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ChunkTask:
     """A chunk of consecutive points of a study.
 
@@ -227,7 +227,7 @@ class ProcessBackend(_ContextBackend):
         import cloudpickle
 
         payload = cloudpickle.dumps((func, shared))
-        pending = list(tasks)
+        pending = {t.chunk: t for t in tasks}
         for attempt in range(self.retries + 1):
             pool = ProcessPoolExecutor(
                 self.n_workers,
@@ -235,14 +235,14 @@ class ProcessBackend(_ContextBackend):
                 initializer=_init_process,
                 initargs=(payload,),
             )
-            futures = {pool.submit(_process_chunk, t): t for t in pending}
+            futures = {pool.submit(_process_chunk, t): t for t in pending.values()}
             try:
                 while futures:
                     done, _ = wait(futures, return_when=FIRST_COMPLETED)
                     for fut in done:
                         task = futures.pop(fut)
                         result = fut.result()
-                        pending.remove(task)
+                        del pending[task.chunk]
                         yield task, result
                 return
             except BrokenProcessPool:
