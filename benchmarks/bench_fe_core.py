@@ -1,8 +1,11 @@
 """Time assembly and eigen solution of a 2000-node beam lattice (models.structure).
 
-Lattice: 40 x 5 x 10 nodes at 1 m spacing, aluminium rods of radius 0.01016 m (the TPF truss
-members) on every lattice edge plus one diagonal per x-y and x-z face, free-free, with 500 kg
-point masses on two rigid spiders. Modes are solved to 278 Hz (the TPF cutoff).
+Lattice: 40 x 5 x 10 nodes at 0.5 m spacing, aluminium rods of radius 0.03 m on every lattice
+edge plus one diagonal per x-y and x-z face, free-free, with 500 kg point masses on two rigid
+spiders. Modes are solved to 278 Hz (the TPF cutoff), consistent and lumped beam mass.
+With the TPF member radius (0.01016 m) the members' own bending modes fall below the cutoff:
+3774 consistent-mass modes, 747 s on a heavily loaded machine; the radius is chosen to give a
+mode count nearer the TPF model's (558).
 
 Run: ``.venv/bin/python benchmarks/bench_fe_core.py``. OpenBLAS threads are limited to one
 (set before numpy loads): on a shared 2-core machine its spinning threads made dense
@@ -30,6 +33,8 @@ from models.structure import (
 )
 
 SHAPE = (40, 5, 10)
+SPACING = 0.5  # m
+RADIUS = 0.03  # m: member bending modes mostly above the cutoff, as in the TPF model
 F_MAX_HZ = 278.0
 
 
@@ -39,8 +44,8 @@ def lattice() -> FEModel:
     nx, ny, nz = SHAPE
     nid = {}
     for i, j, k in np.ndindex(nx, ny, nz):
-        nid[i, j, k] = model.add_node(len(nid) + 1, (float(i), float(j), float(k)))
-    sec, alu = BeamSection.rod(0.01016), Material(E=72e9, nu=0.3, rho=2800.0)
+        nid[i, j, k] = model.add_node(len(nid) + 1, (SPACING * i, SPACING * j, SPACING * k))
+    sec, alu = BeamSection.rod(RADIUS), Material(E=72e9, nu=0.3, rho=2800.0)
     steps = [(1, 0, 0), (0, 1, 0), (0, 0, 1), (1, 1, 0), (1, 0, 1)]
     for (i, j, k), a in nid.items():
         for s in steps:
@@ -59,31 +64,32 @@ def lattice() -> FEModel:
     return model
 
 
-def main() -> None:
+def _timed(label: str, func):
     t0 = time.perf_counter()
-    model = lattice()
-    t1 = time.perf_counter()
-    K, M = assemble(model)
-    t2 = time.perf_counter()
-    Kr, _, _, _ = reduce(model, K, M)
-    t3 = time.perf_counter()
-    modes = solve_modes(model, F_MAX_HZ)
-    t4 = time.perf_counter()
-    lumped = solve_modes(model, F_MAX_HZ, beam_mass="lumped")
-    t5 = time.perf_counter()
+    out = func()
+    print(f"{label:22s} {time.perf_counter() - t0:8.3f} s", flush=True)
+    return out
+
+
+def main() -> None:
+    model = _timed("build model", lattice)
+    K, M = _timed("assemble K, M", lambda: assemble(model))
+    Kr, _, _, _ = _timed("reduce (T^T K T)", lambda: reduce(model, K, M))
     props = mass_properties(model)
     print(
         f"lattice: {len(model.node_ids)} nodes, {len(model.beams)} beams, "
-        f"{Kr.shape[0]} reduced DOF, mass {props.mass:.1f} kg"
+        f"{Kr.shape[0]} reduced DOF, mass {props.mass:.1f} kg",
+        flush=True,
     )
-    print(f"build model          {t1 - t0:8.3f} s")
-    print(f"assemble K, M        {t2 - t1:8.3f} s")
-    print(f"reduce (T^T K T)     {t3 - t2:8.3f} s")
-    print(
-        f"solve_modes consist. {t4 - t3:8.3f} s  ({modes.n_modes} modes <= {F_MAX_HZ} Hz, "
-        f"first flexible {modes.frequencies_hz[6]:.4f} Hz)"
-    )
-    print(f"solve_modes lumped   {t5 - t4:8.3f} s  ({lumped.n_modes} modes)")
+    for mass in ("consistent", "lumped"):
+        modes = _timed(
+            f"solve_modes {mass}", lambda m=mass: solve_modes(model, F_MAX_HZ, beam_mass=m)
+        )
+        print(
+            f"  {modes.n_modes} modes <= {F_MAX_HZ} Hz, first flexible "
+            f"{modes.frequencies_hz[6]:.4f} Hz",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":
