@@ -11,24 +11,31 @@ with first-order propagation through the analytic gradients.
 By default a small spacecraft (4 bays, mirror mesh 2, modes to 15 Hz, 1% damping, coarse grid)
 keeps one evaluation to about a second; ``--nominal`` uses the thesis model (minutes per point).
 The load average is printed: on a shared 2-core machine the speed-up is bounded by the idle cores.
+Every process runs one BLAS thread (``OMP_NUM_THREADS=1`` unless exported otherwise).
 
 Run: ``.venv/bin/python benchmarks/bench_studies.py [--samples 24] [--mc-samples 200]``
 """
 
 from __future__ import annotations
 
-import argparse
 import os
-import time
 
-import numpy as np
+# One BLAS thread in every process (this one, the pool's, Dask's: Dask sets the same), so the
+# ratio measures the workers, not BLAS threads oversubscribing the cores. Override by exporting.
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
-from blocks.execution import DaskBackend, ProcessBackend, SerialBackend
-from blocks.uncertainty import LogNormal, Uniform, first_order, monte_carlo
-from tpf_sci.design import ConstantsVector, DesignVector
-from tpf_sci.integrated import OUTPUTS
-from tpf_sci.simulation import SimulationOptions, build_model
-from tpf_sci.uncertainty import TPFUncertaintyModel, model_fingerprint
+import argparse  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from blocks.execution import DaskBackend, ProcessBackend, SerialBackend  # noqa: E402
+from blocks.uncertainty import LogNormal, Uniform, first_order, monte_carlo  # noqa: E402
+from tpf_sci.design import ConstantsVector, DesignVector  # noqa: E402
+from tpf_sci.integrated import OUTPUTS  # noqa: E402
+from tpf_sci.simulation import SimulationOptions, build_model  # noqa: E402
+from tpf_sci.uncertainty import TPFUncertaintyModel, model_fingerprint  # noqa: E402
 
 
 def small_model(cache: str | None):
