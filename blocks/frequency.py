@@ -184,12 +184,57 @@ def _apply_block(block: Block, f: np.ndarray, U: np.ndarray, cache: dict) -> np.
     if isinstance(block, GainBlock) and type(block)._response is GainBlock._response:
         return real_left(block.matrix, U)
     if is_modal(block):
-        g, C, B = _cached(cache, (block.name, "modal"), lambda: modal_terms(block, f))
-        BU = real_left(B, U)
-        BU *= g.T[:, :, None]
-        return real_left(C, BU)
+        return real_left(
+            _modal_terms_cached(block, f, cache)[1], _modal_coordinates(block, f, U, cache)
+        )
     H = _cached(cache, (block.name, "dense"), lambda: block.response(f))
     return np.ascontiguousarray(np.swapaxes(H @ np.swapaxes(U, 0, 1), 0, 1))
+
+
+def _modal_terms_cached(block: Block, f: np.ndarray, cache: dict) -> tuple[np.ndarray, ...]:
+    return _cached(cache, (block.name, "modal"), lambda: modal_terms(block, f))
+
+
+def _modal_coordinates(block: Block, f: np.ndarray, U: np.ndarray, cache: dict) -> np.ndarray:
+    """``g * (B_modes U)``, ``(n_modes, nf, n_cols)``."""
+    g, _, B = _modal_terms_cached(block, f, cache)
+    BU = real_left(B, U)
+    BU *= g.T[:, :, None]
+    return BU
+
+
+def _fold_source(plan: _Plan, block: Block, step: _Step, u_cols: dict) -> Block | None:
+    """The modal block whose outputs alone drive a plain gain block, else None.
+
+    Such a gain is applied as ``(K P C_modes)`` to the modal coordinates: forming the static
+    product first keeps exact structural cancellations (e.g. an optical sensitivity that is
+    blind to rigid-body translation), which ``K (C_modes q)`` loses to rounding when the
+    modal coordinates are large (rigid-body modes at low frequency).
+    """
+    if not (isinstance(block, GainBlock) and type(block)._response is GainBlock._response):
+        return None
+    conns = plan.incoming[block.name]
+    srcs = {c.src_block for c in conns}
+    if len(srcs) != 1 or u_cols.get(block.name) or any(c in step.torn for c in conns):
+        return None
+    src = plan.diagram.block(srcs.pop())
+    driven = sum(len(c.pairs) for c in conns)
+    return src if is_modal(src) and driven == block.n_inputs else None
+
+
+def _folded_gain(plan: _Plan, block: Block, src: Block, f: np.ndarray, cache: dict) -> np.ndarray:
+    """``K P C_modes`` for a gain fed only by modal block ``src`` (P: the connections)."""
+
+    def make() -> np.ndarray:
+        C = _modal_terms_cached(src, f, cache)[1]
+        sel = np.zeros((block.n_inputs, C.shape[0]))
+        for c in plan.incoming[block.name]:
+            off_in, off_out = block.input_offset(c.dst_port), src.output_offset(c.src_port)
+            for i, j in c.pairs:
+                sel[off_in + j, off_out + i] = 1.0
+        return block.matrix @ (sel @ C)
+
+    return _cached(cache, (block.name, "fold", src.name), make)
 
 
 def real_left(C: np.ndarray, Z: np.ndarray) -> np.ndarray:
@@ -268,6 +313,7 @@ def compose(
     needed = _needed_blocks(plan, {b for b, _ in outputs} | record)
     Y: dict[str, np.ndarray] = {}
     U_rec: dict[str, np.ndarray] = {}
+    modal_q: dict[str, np.ndarray] = {}  # modal coordinates of modal blocks
     for step in plan.steps:
         if not needed.intersection(step.order):
             continue
@@ -275,6 +321,7 @@ def compose(
         width = ncol + n_t
         torn_index = {sig: ncol + m for m, sig in enumerate(step.torn_signals)}
         local: dict[str, np.ndarray] = {}
+        local_q: dict[str, np.ndarray] = {}
         for name in step.order:
             block = d.block(name)
             U = np.zeros((block.n_inputs, nf, width), dtype=complex)
@@ -296,15 +343,27 @@ def compose(
                 U[j, :, k] += 1.0
             if name in record:
                 U_rec[name] = U
+            fold = _fold_source(plan, block, step, u_cols)
+            q = None if fold is None or y_cols.get(fold.name) else local_q.get(fold.name)
+            if fold is not None and q is None and not y_cols.get(fold.name):
+                q = modal_q.get(fold.name)
             if block.is_source or name in cut or block.n_inputs == 0:
                 out = np.zeros((block.n_outputs, nf, width), dtype=complex)
+            elif q is not None:
+                out = np.zeros((block.n_outputs, nf, width), dtype=complex)
+                out[:, :, : q.shape[2]] = real_left(_folded_gain(plan, block, fold, f, cache), q)
+            elif is_modal(block):
+                q = _modal_coordinates(block, f, U, cache)
+                local_q[name] = q
+                out = real_left(_modal_terms_cached(block, f, cache)[1], q)
             else:
                 out = _apply_active(block, f, U, _active(plan, name, columns, ncol, width), cache)
             for i, k in y_cols.get(name, ()):
                 out[i, :, k] += 1.0
             local[name] = out
         if n_t:
-            _close_loop(step, local, ncol, U_rec)
+            _close_loop(step, local, ncol, U_rec, local_q)
+        modal_q.update(local_q)
         Y.update(local)
     result = np.zeros((nf, len(outputs), ncol), dtype=complex)
     for r, (b, i) in enumerate(outputs):
@@ -337,12 +396,14 @@ def _apply_active(
     return out
 
 
-def _close_loop(step: _Step, local: dict[str, np.ndarray], ncol: int, U_rec: dict) -> None:
+def _close_loop(
+    step: _Step, local: dict[str, np.ndarray], ncol: int, U_rec: dict, modal_q: dict
+) -> None:
     """Solve ``(I - L) v = G`` for the torn signals and substitute into the component."""
     rows = np.stack([local[b][i] for b, i in step.torn_signals], axis=1)  # (nf, n_t, width)
     G, L = rows[:, :, :ncol], rows[:, :, ncol:]
     V = np.linalg.solve(np.eye(L.shape[1]) - L, G)  # (nf, n_t, ncol)
-    for store in (local, U_rec):
+    for store in (local, U_rec, modal_q):
         for name in step.order:
             if name in store:
                 store[name] = _substitute(store[name], V, ncol)
