@@ -244,3 +244,24 @@ def test_large_loop_uses_greedy_tearing_and_matches_dense_solve():
     f = np.geomspace(0.1, 3, 40)
     assert normwise(frequency_response(d, f).data, dense_reference(d, f)) < 1e-12
     assert normwise(frequency_response(d, f).data, ct_response(d, f)) < 1e-9
+
+
+def test_gain_after_modal_block_keeps_rigid_body_cancellation():
+    # two outputs move identically in the rigid mode (0 Hz); the gain [1, -1] is blind to it.
+    # At 1e-4 Hz the rigid response is ~1e7 times the flexible one, so K (C q) would keep only
+    # ~9 digits; (K C) q keeps the exact cancellation.
+    from _synthetic import SyntheticModalPlant
+
+    u, y, z = Port("u", ("a",)), Port("y", ("p", "q")), Port("z", ("d",))
+    C = np.array([[1.0, 0.3, -0.2], [1.0, -0.5, 0.4]])
+    B = np.array([[1.0], [0.7], [0.9]])
+    d = Diagram("blind")
+    d.add(SyntheticModalPlant("plant", np.array([0.0, 1.0, 3.0]), 0.01, B, C, [u], [y]))
+    d.add(GainBlock("k", [[1.0, -1.0]], [y], [z]))
+    d.connect("plant.y", "k.y")
+    d.export_input("plant.u", prefix="")
+    d.export_output("k.z", prefix="")
+    f = np.array([1e-4, 1e-3, 0.5])
+    g, _, _ = d.block("plant").modal_terms(f)
+    exact = g[:, 1:] @ ((C[0, 1:] - C[1, 1:]) * B[1:, 0])
+    np.testing.assert_allclose(frequency_response(d, f).data[:, 0, 0], exact, rtol=1e-13)
