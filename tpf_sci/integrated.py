@@ -37,6 +37,7 @@ __all__ = [
     "output_units",
     "select_variant",
     "variant_name",
+    "with_disturbance_input",
 ]
 
 #: The 15 performance outputs (thesis eqs. 4.39-4.53).
@@ -216,3 +217,16 @@ def select_variant(full: Diagram, name: str) -> Diagram:
     """The named variant of the full diagram (Table 7.3 or any canonical combination)."""
     enabled = components_of(name)
     return full.variant(disable=[c for c in COMPONENTS if c not in enabled], name=name)
+
+
+def with_disturbance_input(diagram: Diagram, source: str = "rwa") -> Diagram:
+    """The diagram with the RWA source replaced by an exported input ``Fx .. Tz``.
+
+    The result has a state-space realization without the RWA shaping filter, so its transfer
+    functions from the wheel loads can be compared with python-control's.
+    """
+    target = next(c for c in diagram.connections if c.src_block == source)
+    out = diagram.variant(disable=[source], name=f"{diagram.name}_u")
+    out.export_input(f"{target.dst_block}.{target.dst_port}", prefix="")
+    out.validate()
+    return out
