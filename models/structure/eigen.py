@@ -141,16 +141,20 @@ def _next_k(k: int, lam_k: float, lam_max: float) -> int:
     return int(np.clip(np.ceil(1.25 * k * ratio), np.ceil(1.5 * k), 4 * k))
 
 
-def _nearest(Kr, Mr, shift: float, k: int) -> tuple[np.ndarray, np.ndarray]:
-    """The k eigenpairs nearest ``shift`` (ascending), factorising K - shift M once."""
+def _nearest(Kr, Mr, shift: float, k: int, factors: dict) -> tuple[np.ndarray, np.ndarray]:
+    """The k eigenpairs nearest ``shift`` (ascending); K - shift M is factorised once per shift
+    (kept in ``factors``)."""
     n = Kr.shape[0]
-    try:
-        lu = spla.splu((Kr - shift * Mr).tocsc())
-    except RuntimeError as exc:
-        raise FEError(
-            f"K - ({shift:.6g}) M is singular: a mechanism without mass "
-            "(mechanism / unconnected part)"
-        ) from exc
+    if shift not in factors:
+        try:
+            factors.clear()
+            factors[shift] = spla.splu((Kr - shift * Mr).tocsc())
+        except RuntimeError as exc:
+            raise FEError(
+                f"K - ({shift:.6g}) M is singular: a mechanism without mass "
+                "(mechanism / unconnected part)"
+            ) from exc
+    lu = factors[shift]
     opinv = spla.LinearOperator((n, n), matvec=lu.solve, dtype=float)
     lam, v = spla.eigsh(Kr, k=k, M=Mr, sigma=shift, which="LM", OPinv=opinv)
     order = np.argsort(lam)
@@ -189,8 +193,9 @@ def _sparse(
     """
     n = Kr.shape[0]
     k = min(k0, window, n - 1)
+    factors: dict = {}
     while True:
-        lam, v = _nearest(Kr, Mr, sigma, k)
+        lam, v = _nearest(Kr, Mr, sigma, k, factors)
         if lam[-1] > lam_max or k == n - 1:
             keep = lam <= lam_max
             return lam[keep], v[:, keep]
@@ -210,7 +215,7 @@ def _sparse(
         density = (upper.size - 1) / max(upper[-1] - upper[0], 1e-12 * abs(upper[-1]))
         shift = cut + 0.35 * k / density
         while True:
-            lam, v = _nearest(Kr, Mr, shift, k)
+            lam, v = _nearest(Kr, Mr, shift, k, factors)
             if lam[0] <= low:
                 break
             shift = low + 0.5 * (shift - low)
