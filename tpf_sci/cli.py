@@ -164,7 +164,18 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--variants", nargs="+", metavar="NAME")
     p = add("nastran-deck", cmd_nastran_deck, "write the nominal spacecraft as a NASTRAN deck")
     p.add_argument("--out", required=True, metavar="FILE.dat")
+    _add_study_commands(sub, common)
     return parser
+
+
+def _add_study_commands(sub: Any, common: argparse.ArgumentParser) -> None:
+    """``sweep`` (design regeneration trades) and ``uncertainty`` (Monte Carlo), registered by
+    their modules."""
+    from tpf_sci.trades import add_sweep_parser
+    from tpf_sci.uncertainty import add_uncertainty_parser
+
+    add_sweep_parser(sub, common)
+    add_uncertainty_parser(sub, [common])
 
 
 def main(argv: Sequence[str] | None = None) -> int:
