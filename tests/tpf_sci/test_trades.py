@@ -126,17 +126,18 @@ def exact_model(model):
 def test_fe_gradient_equals_full_reanalysis(exact_model, grid, field):
     sens = fe_sensitivities(exact_model, [field])
     grad = fe_rms_gradient(exact_model, VARIANT, sens, grid)
-    # step: the modes move by 2 % of a half-power bandwidth (a fixed small step drowns the
-    # weak mirror-modulus effect in eigen-solver rounding: its stiffness spans 1e11)
+    # Steps h, h/2, h/4 with h moving the modes by 5 % of a half-power bandwidth, combined by
+    # Richardson extrapolation (error O(h^6)): smaller steps drown in eigen-solver rounding.
     flex = exact_model.solution.modes.frequencies_hz[6:]
     rate = np.abs(sens.d_frequencies_hz(field)[6:]) / flex
-    h0 = min(1e-2, 0.02 * CONSTANTS.modal_damping / rate.max())
+    h0 = min(1e-2, 0.05 * CONSTANTS.modal_damping / rate.max())
     fd = []
-    for h in (h0, h0 / 2):
+    for h in (h0, h0 / 2, h0 / 4):
         plus = reanalyze(exact_model, VARIANT, field, 1 + h, grid, solver="dense")
         minus = reanalyze(exact_model, VARIANT, field, 1 - h, grid, solver="dense")
         fd.append((plus.rms - minus.rms) / (2 * h))
-    rich = (4 * fd[1] - fd[0]) / 3
+    r1 = [(4 * fd[1] - fd[0]) / 3, (4 * fd[2] - fd[1]) / 3]
+    rich = (16 * r1[1] - r1[0]) / 15
     for kind in ("OPD", "DWT", "DBS"):
         rows = [i for i, n in enumerate(grad.output_names) if n.startswith(kind)]
         scale = np.abs(rich[rows]).max()

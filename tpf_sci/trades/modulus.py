@@ -71,7 +71,8 @@ def modulus_study(
         phi_c = np.vstack([modes.at(nodes[name]) for name in CRITICAL_NODES])
         phi_in = modes.at(nodes["rwa"])
         g = modal_transfer(modes.omega, np.full(modes.n_modes, zeta), f)
-        T = np.einsum("ok,fk,ik->foi", C @ phi_c, g, phi_in, optimize=True)
+        pair = ((C @ phi_c)[:, None, :] * phi_in[None, :, :]).reshape(-1, modes.n_modes).T
+        T = (g.real @ pair + 1j * (g.imag @ pair)).reshape(f.size, len(rows), 6)
         psd_rwa = np.einsum("foi,fij,foj->fo", T, rwa, np.conj(T)).real
         psd_white = np.sum(np.abs(T) ** 2, axis=2) * white[:, None]
         for key, i in idx.items():
