@@ -3,6 +3,10 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+# One BLAS thread per process: the engine's products are small and many, and on a 2-core
+# machine threaded OpenBLAS oversubscribes the cores (measured 4-200x slower). Override freely.
+export OPENBLAS_NUM_THREADS ?= 1
+export OMP_NUM_THREADS ?= 1
 
 .PHONY: run test test-all lint bench clean
 

@@ -7,6 +7,13 @@ and exit status 2, never a traceback.
 
 from __future__ import annotations
 
+import os
+
+# Before numpy loads: one BLAS thread per process unless the user says otherwise (the engine's
+# many small products run 4-200x slower with threaded OpenBLAS on an oversubscribed machine).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
 import argparse
 import json
 import sys

@@ -1,0 +1,7 @@
+"""Test-session setup: one BLAS thread per process (set before numpy is imported)."""
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("MPLBACKEND", "Agg")
