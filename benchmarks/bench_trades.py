@@ -5,8 +5,11 @@
 2. The 1000-point truss-modulus sweep with the reduced basis (timed on a sample) versus full FE
    re-solves (one timed, extrapolated).
 
-Usage: ``python benchmarks/bench_trades.py [--small] [--sample N]``; ``--small`` uses the
-reduced-size model of the tests (n_bays 8, mesh_res 1, f_max 20 Hz).
+3. With ``--modulus N``: the chapter-8 study itself (N points over 0.8-1.2, reduced basis, RWA
+   and white noise, fine/half/coarse grids) and its swing summary.
+
+Usage: ``python benchmarks/bench_trades.py [--small] [--sample N] [--modulus N]``; ``--small``
+uses the reduced-size model of the tests (n_bays 8, mesh_res 1, f_max 20 Hz).
 """
 
 from __future__ import annotations
@@ -28,6 +31,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--small", action="store_true")
     ap.add_argument("--sample", type=int, default=3, help="run_simulation calls timed")
+    ap.add_argument("--modulus", type=int, default=0, help="run the modulus study, N points")
+    ap.add_argument("--ppb", type=float, default=4.0, help="fine-grid points per bandwidth")
     args = ap.parse_args()
     if args.small:
         d = DesignVector(n_bays=8, element_radius=0.01016, frame_width=1.0, frame_height=1.0)
@@ -36,6 +41,9 @@ def main() -> None:
         d, c = DesignVector(), ConstantsVector()
     model = build_model(d, c)
     print(f"grid {len(model.grid)} points, {model.solution.modes.n_modes} modes")
+    if args.modulus:
+        modulus(model, args.modulus, args.ppb)
+        return
     corners = np.linspace(1, 25, 100)
     t = time.perf_counter()
     ev = TradeEvaluator(model, VARIANT, ["isolator_corner_hz"])
@@ -67,6 +75,25 @@ def main() -> None:
           f"{t_red:.3f} s/point -> 1000 points {t_basis + 1000 * t_red:.0f} s; full FE re-solve "
           f"{t_full:.1f} s/point -> 1000 points {1000 * t_full:.0f} s; ratio "
           f"{1000 * t_full / (t_basis + 1000 * t_red):.1f}x (eigen-solutions only)")  # fmt: skip
+
+
+def modulus(model, n: int, ppb: float) -> None:
+    """The chapter-8 study on the reduced basis, with its grid-convergence summary."""
+    from blocks.freqgrid import frequency_grid
+    from tpf_sci.trades import modulus_study, swing_summary
+
+    t = time.perf_counter()
+    sens = fe_sensitivities(model, ["truss_modulus"])
+    basis = reduced_basis(sens, model.solution.modes)
+    print(f"sensitivities + basis ({basis.size} vectors): {time.perf_counter() - t:.0f} s")
+    grid = frequency_grid(model.variant("OL"), points_per_bandwidth=ppb, f_min=0.05,
+                          f_max=model.constants.f_max_hz * 1.0001)  # fmt: skip
+    t = time.perf_counter()
+    study = modulus_study(model, basis, sens, np.linspace(0.8, 1.2, n), grid)
+    print(f"{n} points: {time.perf_counter() - t:.0f} s, grids {study.grid_sizes}")
+    for (dist, key), v in swing_summary(study).items():
+        print(f"OPD13 {dist:5} {key:6}: swing {v['swing']:.3%}, extrema {v['extrema']}, "
+              f"vs fine {v['vs_fine']:.3%}")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -31,7 +31,7 @@ from tpf_sci.trades.fe import (
     structural_solution,
     with_solution,
 )
-from tpf_sci.trades.modulus import ModulusStudy, modulus_study
+from tpf_sci.trades.modulus import ModulusStudy, modulus_study, swing_summary
 from tpf_sci.trades.regeneration import (
     RegenerationSweep,
     add_sweep_parser,
@@ -45,6 +45,6 @@ __all__ = [
     "RegenerationSweep", "SweepPoint", "SweepResult", "TradeEvaluator", "add_sweep_parser",
     "block_sweep", "design_sweep", "fe_rms_gradient", "fe_sensitivities", "follow_contour",
     "isoperformance_grid", "modulus_study", "reanalyze", "reduced_basis", "reduced_modes",
-    "requirement", "scaled", "structural_solution", "taper_design", "taper_sweep",
+    "requirement", "scaled", "structural_solution", "swing_summary", "taper_design", "taper_sweep",
     "with_solution",
 ]  # fmt: skip

@@ -22,7 +22,7 @@ from tpf_sci.integrated import OUTPUTS
 from tpf_sci.layout import CRITICAL_NODES
 from tpf_sci.trades.fe import FESensitivities, reduced_modes
 
-__all__ = ["ModulusStudy", "modulus_study"]
+__all__ = ["ModulusStudy", "modulus_study", "swing_summary"]
 
 
 @dataclass(frozen=True)
@@ -80,3 +80,27 @@ def modulus_study(
             res["white"][key][n] = np.sqrt(weights[key] @ psd_white[i])
     sizes = {k: int(i.size) for k, i in idx.items()}
     return ModulusStudy(np.asarray(scales, float), tuple(outputs), res, sizes, first)
+
+
+def swing_summary(study: ModulusStudy, output: int = 1, degree: int = 3) -> dict:
+    """Size of the swings of RMS versus modulus on each grid.
+
+    For each disturbance and grid: ``swing`` = max |rms / trend - 1| with ``trend`` a polynomial
+    fit of the given degree in the scale; ``extrema`` = number of local extrema of the curve;
+    and ``vs_fine`` = max |rms / rms_fine - 1| (grid error; ``half`` is the fine grid's
+    every-other-point subgrid, so ``half`` vs ``fine`` is a grid twice as fine).
+    """
+    out = {}
+    s = study.scales
+    for dist, grids in study.rms.items():
+        fine = grids["fine"][:, output]
+        for key, values in grids.items():
+            y = values[:, output]
+            trend = np.polyval(np.polyfit(s, y, degree), s)
+            dy = np.sign(np.diff(y))
+            out[(dist, key)] = {
+                "swing": float(np.max(np.abs(y / trend - 1))),
+                "extrema": int(np.sum(dy[1:] != dy[:-1])),
+                "vs_fine": float(np.max(np.abs(y / fine - 1))),
+            }
+    return out
