@@ -97,6 +97,7 @@ class _Plan:
     incoming: dict[str, list[Connection]]
     graph: nx.DiGraph
     ancestors: dict[str, set[str]]
+    step_of: dict[str, _Step]
 
 
 def compile_diagram(diagram: Diagram, cut: Iterable[str] = ()) -> _Plan:
@@ -124,7 +125,8 @@ def compile_diagram(diagram: Diagram, cut: Iterable[str] = ()) -> _Plan:
         else:
             steps.append(_tear(diagram, set(members), cut))
     ancestors = {n: nx.ancestors(graph, n) for n in graph}
-    return _Plan(diagram, steps, incoming, graph, ancestors)
+    step_of = {name: step for step in steps for name in step.order}
+    return _Plan(diagram, steps, incoming, graph, ancestors, step_of)
 
 
 def _tear(diagram: Diagram, members: set[str], cut: set[str]) -> _Step:
@@ -220,6 +222,28 @@ def _fold_source(plan: _Plan, block: Block, step: _Step, u_cols: dict) -> Block 
     src = plan.diagram.block(srcs.pop())
     driven = sum(len(c.pairs) for c in conns)
     return src if is_modal(src) and driven == block.n_inputs else None
+
+
+def _modal_rows(
+    plan: _Plan, block: Block, u_cols: dict, y_cols: dict, outputs: Sequence[tuple[str, int]]
+) -> np.ndarray:
+    """Output rows of a modal block read by anything other than folded gains."""
+    d = plan.diagram
+    rows = {i for b, i in outputs if b == block.name}
+    rows |= {i for step in plan.steps for b, i in step.torn_signals if b == block.name}
+    for c in d.connections:
+        if c.src_block != block.name:
+            continue
+        dst = d.block(c.dst_block)
+        folds = (
+            not y_cols.get(block.name)
+            and c.dst_block in plan.step_of
+            and _fold_source(plan, dst, plan.step_of[c.dst_block], u_cols) is block
+        )
+        if not folds:
+            off = block.output_offset(c.src_port)
+            rows |= {off + i for i, _ in c.pairs}
+    return np.array(sorted(rows), dtype=int)
 
 
 def _folded_gain(plan: _Plan, block: Block, src: Block, f: np.ndarray, cache: dict) -> np.ndarray:
@@ -355,7 +379,10 @@ def compose(
             elif is_modal(block):
                 q = _modal_coordinates(block, f, U, cache)
                 local_q[name] = q
-                out = real_left(_modal_terms_cached(block, f, cache)[1], q)
+                rows = _modal_rows(plan, block, u_cols, y_cols, outputs)
+                out = np.zeros((block.n_outputs, nf, width), dtype=complex)
+                if rows.size:
+                    out[rows] = real_left(_modal_terms_cached(block, f, cache)[1][rows], q)
             else:
                 out = _apply_active(block, f, U, _active(plan, name, columns, ncol, width), cache)
             for i, k in y_cols.get(name, ()):
