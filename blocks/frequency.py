@@ -337,7 +337,8 @@ def compose(
     needed = _needed_blocks(plan, {b for b, _ in outputs} | record)
     Y: dict[str, np.ndarray] = {}
     U_rec: dict[str, np.ndarray] = {}
-    modal_q: dict[str, np.ndarray] = {}  # modal coordinates of modal blocks
+    # modal coordinates of modal blocks (before their loop is closed) and that loop's solution
+    modal_q: dict[str, tuple[np.ndarray, np.ndarray | None]] = {}
     for step in plan.steps:
         if not needed.intersection(step.order):
             continue
@@ -368,14 +369,20 @@ def compose(
             if name in record:
                 U_rec[name] = U
             fold = _fold_source(plan, block, step, u_cols)
-            q = None if fold is None or y_cols.get(fold.name) else local_q.get(fold.name)
-            if fold is not None and q is None and not y_cols.get(fold.name):
-                q = modal_q.get(fold.name)
+            q, V = None, None
+            if fold is not None and not y_cols.get(fold.name):
+                if fold.name in local_q:
+                    q = local_q[fold.name]
+                elif fold.name in modal_q:
+                    q, V = modal_q[fold.name]
             if block.is_source or name in cut or block.n_inputs == 0:
                 out = np.zeros((block.n_outputs, nf, width), dtype=complex)
             elif q is not None:
+                gq = real_left(_folded_gain(plan, block, fold, f, cache), q)
+                if V is not None:  # q is from a closed loop upstream: close it on K q
+                    gq = _substitute(gq, V, ncol)
                 out = np.zeros((block.n_outputs, nf, width), dtype=complex)
-                out[:, :, : q.shape[2]] = real_left(_folded_gain(plan, block, fold, f, cache), q)
+                out[:, :, : gq.shape[2]] = gq
             elif is_modal(block):
                 q = _modal_coordinates(block, f, U, cache)
                 local_q[name] = q
@@ -388,9 +395,8 @@ def compose(
             for i, k in y_cols.get(name, ()):
                 out[i, :, k] += 1.0
             local[name] = out
-        if n_t:
-            _close_loop(step, local, ncol, U_rec, local_q)
-        modal_q.update(local_q)
+        V = _close_loop(step, local, ncol, U_rec) if n_t else None
+        modal_q.update({k: (v, V) for k, v in local_q.items()})
         Y.update(local)
     result = np.zeros((nf, len(outputs), ncol), dtype=complex)
     for r, (b, i) in enumerate(outputs):
@@ -423,25 +429,22 @@ def _apply_active(
     return out
 
 
-def _close_loop(
-    step: _Step, local: dict[str, np.ndarray], ncol: int, U_rec: dict, modal_q: dict
-) -> None:
-    """Solve ``(I - L) v = G`` for the torn signals and substitute into the component."""
+def _close_loop(step: _Step, local: dict[str, np.ndarray], ncol: int, U_rec: dict) -> np.ndarray:
+    """Solve ``(I - L) v = G`` for the torn signals, substitute into the component, return v."""
     rows = np.stack([local[b][i] for b, i in step.torn_signals], axis=1)  # (nf, n_t, width)
     G, L = rows[:, :, :ncol], rows[:, :, ncol:]
     V = np.linalg.solve(np.eye(L.shape[1]) - L, G)  # (nf, n_t, ncol)
-    for store in (local, U_rec, modal_q):
+    for store in (local, U_rec):
         for name in step.order:
             if name in store:
                 store[name] = _substitute(store[name], V, ncol)
+    return V
 
 
 def _substitute(arr: np.ndarray, V: np.ndarray, ncol: int) -> np.ndarray:
     """``arr[..., :ncol] + arr[..., ncol:] V`` for ``arr (n, nf, ncol + n_t)``."""
-    out = arr[:, :, :ncol].copy()
-    for m in range(V.shape[1]):
-        out += arr[:, :, ncol + m, None] * V[None, :, m, :]
-    return out
+    loop = np.matmul(np.swapaxes(arr[:, :, ncol:], 0, 1), V)  # (nf, n, ncol)
+    return arr[:, :, :ncol] + np.swapaxes(loop, 0, 1)
 
 
 def _needed_blocks(plan: _Plan, targets: set[str]) -> set[str]:
