@@ -51,6 +51,8 @@ def _beam_blocks(model: FEModel, beam_mass_kind: str):
         prop(lambda e: e.section.Iy),
         prop(lambda e: e.section.Iz),
         prop(lambda e: e.section.J),
+        prop(lambda e: np.nan if e.section.ky is None else e.section.ky),
+        prop(lambda e: np.nan if e.section.kz is None else e.section.kz),
     )
     m = beam_mass(
         L,

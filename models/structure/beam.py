@@ -1,9 +1,13 @@
-"""3D Euler-Bernoulli beam element, batched over elements with numpy.
+"""3D beam element (Euler-Bernoulli, optionally shear-flexible), batched over elements.
 
 Local axes: x from node 1 to node 2, local z = x cross v (v the orientation vector), y = z cross
 x. Element DOF order (u, v, w, rx, ry, rz) at node 1 then node 2. Bending in the local x-y plane
-(v, rz = dv/dx) uses Iz; in the x-z plane (w, ry = -dw/dx) uses Iy. Shear deformation and the
-rotary inertia of bending are neglected (Euler-Bernoulli); axial and torsion are linear.
+(v, rz = dv/dx) uses Iz; in the x-z plane (w, ry = -dw/dx) uses Iy. Axial and torsion are
+linear. Bending is Euler-Bernoulli unless a shear parameter ``phi = 12 E I / (k G A L^2)`` is
+given for the plane: the stiffness is then the exact shear-flexible (Timoshenko) two-node
+stiffness, ``EI / (L^3 (1 + phi)) [[12, 6L, -12, 6L], [6L, (4 + phi) L^2, -6L, (2 - phi) L^2],
+...]``, as NASTRAN's CBAR with K1/K2. The mass keeps the Euler-Bernoulli (Hermite) form and
+neglects the rotary inertia of bending.
 
 Mass options
 ------------
@@ -39,11 +43,17 @@ def beam_frames(x1: np.ndarray, x2: np.ndarray, v: np.ndarray) -> tuple[np.ndarr
     return length, np.stack([ex, ey, ez], axis=1)
 
 
-def _hermite_stiffness(L: np.ndarray) -> np.ndarray:
-    """Bending stiffness / EI for DOF (w1, w1', w2, w2'), shape (ne, 4, 4)."""
+def _hermite_stiffness(L: np.ndarray, phi: np.ndarray | None = None) -> np.ndarray:
+    """Bending stiffness / EI for DOF (w1, w1', w2, w2'), shape (ne, 4, 4).
+
+    ``phi`` (ne,) is the shear parameter 12 E I / (k G A L^2); None or 0: Euler-Bernoulli.
+    """
+    phi = np.zeros_like(L) if phi is None else phi
     k = np.array([[12, 6, -12, 6], [6, 4, -6, 2], [-12, -6, 12, -6], [6, 2, -6, 4]], dtype=float)
+    shear = np.array([[0, 0, 0, 0], [0, 1, 0, -1], [0, 0, 0, 0], [0, -1, 0, 1]], dtype=float)
     p = np.array([0, 1, 0, 1])
-    return k[None] * L[:, None, None] ** (p[:, None] + p[None, :] - 3.0)
+    scale = L[:, None, None] ** (p[:, None] + p[None, :] - 3.0)
+    return (k[None] + phi[:, None, None] * shear[None]) * scale / (1.0 + phi)[:, None, None]
 
 
 def _hermite_mass(L: np.ndarray) -> np.ndarray:
@@ -79,16 +89,41 @@ def _place(target: np.ndarray, block: np.ndarray, dofs: np.ndarray) -> None:
 
 
 def beam_stiffness(
-    L: np.ndarray, rot: np.ndarray, E: np.ndarray, G: np.ndarray, A, Iy, Iz, J
+    L: np.ndarray,
+    rot: np.ndarray,
+    E: np.ndarray,
+    G: np.ndarray,
+    A,
+    Iy,
+    Iz,
+    J,
+    ky: np.ndarray | None = None,
+    kz: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Global 12x12 stiffness matrices, shape (ne, 12, 12); all arguments arrays of (ne,)."""
+    """Global 12x12 stiffness matrices, shape (ne, 12, 12); all arguments arrays of (ne,).
+
+    ``ky``, ``kz``: shear area factors per element (x-y and x-z planes); NaN or None means rigid
+    in shear (Euler-Bernoulli).
+    """
     k = np.zeros((L.size, 12, 12))
     _place(k, _bar(E * A / L), np.array([0, 6]))
     _place(k, _bar(G * J / L), np.array([3, 9]))
-    _place(k, (E * Iz)[:, None, None] * _hermite_stiffness(L), _BEND_XY)
+    phi_xy = _shear_parameter(E * Iz, ky, G * A, L)
+    phi_xz = _shear_parameter(E * Iy, kz, G * A, L)
+    _place(k, (E * Iz)[:, None, None] * _hermite_stiffness(L, phi_xy), _BEND_XY)
     s = np.outer(_SLOPE_SIGN_XZ, _SLOPE_SIGN_XZ)[None]
-    _place(k, (E * Iy)[:, None, None] * _hermite_stiffness(L) * s, _BEND_XZ)
+    _place(k, (E * Iy)[:, None, None] * _hermite_stiffness(L, phi_xz) * s, _BEND_XZ)
     return _to_global(k, rot)
+
+
+def _shear_parameter(EI, k, GA, L) -> np.ndarray:
+    """12 E I / (k G A L^2) per element, 0 where ``k`` is None or NaN."""
+    if k is None:
+        return np.zeros_like(L)
+    k = np.asarray(k, dtype=float)
+    with np.errstate(invalid="ignore"):
+        phi = 12.0 * EI / (k * GA * L**2)
+    return np.where(np.isnan(k), 0.0, phi)
 
 
 def beam_mass(L: np.ndarray, rot: np.ndarray, rho, A, Ip, kind: str) -> np.ndarray:

@@ -60,15 +60,24 @@ class BeamSection:
     J : float
         Torsion constant, m^4 (torsional stiffness G J). The torsional inertia of the
         consistent mass uses the polar moment ``Iy + Iz``, which equals J only for circles.
+    ky, kz : float or None
+        Transverse shear area factors for shear along local y (bending in the x-y plane, with
+        Iz; NASTRAN's K1) and along local z (x-z plane, with Iy; K2): shear stiffness
+        ``k G A``. None (default) means rigid in shear (Euler-Bernoulli).
     """
 
     A: float
     Iy: float
     Iz: float
     J: float
+    ky: float | None = None
+    kz: float | None = None
 
     def __post_init__(self) -> None:
         _positive("BeamSection", A=self.A, Iy=self.Iy, Iz=self.Iz, J=self.J)
+        for name in ("ky", "kz"):
+            if getattr(self, name) is not None:
+                _positive("BeamSection", **{name: getattr(self, name)})
 
     @classmethod
     def rod(cls, radius: float) -> BeamSection:

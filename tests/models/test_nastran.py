@@ -476,9 +476,8 @@ def test_reference_deck_reads(beam_deck, beam_model):
     assert beam_model.n_modes == 10
     assert beam_model.model.spcs[1] == set(range(6))
     assert beam_model.model.spcs[12] == set(range(6))  # AUTOSPC of the unconnected grid 12
-    assert any("neglects transverse shear" in n for n in beam_model.notes)
-    with pytest.raises(NastranError, match=r"cbar_cbeam\.blk:45: PBARL 1 ROD"):
-        quiet(deck_to_model, beam_deck, transverse_shear="error")
+    beam = beam_model.model.beams[0]
+    assert beam.section.ky == beam.section.kz == 0.9  # NASTRAN's ROD shear factor
 
 
 @needs_reference
@@ -573,18 +572,20 @@ def planar_cantilever(deck, shear_factor: float | None) -> tuple[np.ndarray, np.
 
 
 @needs_reference
-def test_bending_difference_is_exactly_nastran_shear_flexibility(beam_deck, beam_f06, beam_modes):
-    """Why our bending frequencies exceed NASTRAN's: NASTRAN's PBARL ROD carries shear factors
-    K1 = K2 = 0.9 (printed in the f06's PBAR echo); our beam is Euler-Bernoulli. An independent
-    planar model reproduces NASTRAN's 4 bending frequencies with k = 0.9 and ours without shear.
+def test_bending_frequencies_are_the_shear_flexible_beam(beam_deck, beam_f06, beam_modes):
+    """NASTRAN's PBARL ROD carries shear factors K1 = K2 = 0.9 (printed in the f06's PBAR
+    echo). An independent planar Timoshenko model reproduces NASTRAN's 4 bending frequencies with
+    k = 0.9; our FE (shear-flexible beam, k = 0.9 from the reader) reproduces the same model.
+    Without shear (Euler-Bernoulli) the planar model is 1.4-29% stiffer.
     """
     nastran = np.unique(np.round(beam_f06.cycles[[0, 2, 6, 8]], 2))
     timoshenko = planar_cantilever(beam_deck, 0.9)[0][:4]
     np.testing.assert_allclose(timoshenko, nastran, rtol=2e-6)
-    euler = planar_cantilever(beam_deck, None)[0][:4]
     ours = np.unique(np.round(beam_modes.frequencies_hz, 6))
-    bending = [ours[np.argmin(np.abs(ours - f))] for f in euler]
-    np.testing.assert_allclose(bending, euler, rtol=1e-9)
+    bending = [ours[np.argmin(np.abs(ours - f))] for f in timoshenko]
+    np.testing.assert_allclose(bending, timoshenko, rtol=5e-6)  # the planar model: all CBAR
+    euler = planar_cantilever(beam_deck, None)[0][:4]
+    assert np.all(euler / timoshenko > 1.01)
 
 
 @needs_reference
@@ -602,14 +603,10 @@ def test_nastran_bending_pairs_span_the_timoshenko_shapes(beam_deck, beam_f06):
 
 
 @needs_reference
-@pytest.mark.xfail(
-    strict=True,
-    reason="our beam element has no transverse shear flexibility: NASTRAN's PBARL ROD uses "
-    "K = 0.9; bending modes are 1.4% to 18% higher (see the test above)",
-)
 def test_our_fe_reproduces_the_nastran_frequencies(beam_f06, beam_modes):
+    """All 10 within 1e-5 (measured 4e-6; the acceptance asks 0.5%), lumped mass as NASTRAN."""
     np.testing.assert_allclose(beam_modes.frequencies_hz[:10], beam_f06.modes().frequencies_hz,
-                               rtol=5e-3)  # fmt: skip
+                               rtol=1e-5)  # fmt: skip
 
 
 @needs_reference
@@ -618,9 +615,8 @@ def test_modal_compliance_at_the_tip(beam_deck, beam_model, beam_f06):
 
     Expected: below NASTRAN's static tip compliance (each omitted mode adds a positive term) and
     within 0.1% of it (the 7 omitted bending modes per plane are above 15 kHz); above the
-    dominant first pair's term. NASTRAN's static compliance is ours (Euler-Bernoulli, from our
-    FE static solution) plus the shear term L / (k G A) of its K = 0.9 bar. Checked for our own
-    FE: all its modes reproduce its static solution; its first 10 leave a 1e-4 residual.
+    dominant first pair's term. NASTRAN's static compliance is our FE static solution (the same
+    shear-flexible K = 0.9 bar), checked against beam theory PL^3/(3EI) + PL/(kGA).
     """
     mm = modal_model(beam_f06.modes(), [(11, "T2"), (11, "T3")], [(11, "T2"), (11, "T3")])
     c10 = mm.static_compliance()
@@ -634,7 +630,9 @@ def test_modal_compliance_at_the_tip(beam_deck, beam_model, beam_f06):
     ours_static = (T @ spla.spsolve(Kr.tocsc(), T.T @ load))[model.dof_index(11, 1)]
     mat, r = beam_deck.materials[2], beam_deck.properties[1].dims[0]
     length = beam_deck.grids[11].xyz[0]
-    nastran_static = ours_static + length / (0.9 * mat.G * math.pi * r**2)
+    area, inertia = math.pi * r**2, math.pi * r**4 / 4
+    nastran_static = length**3 / (3 * mat.E * inertia) + length / (0.9 * mat.G * area)
+    np.testing.assert_allclose(ours_static, nastran_static, rtol=1e-4)
     first_pair = mm.static_compliance(n_modes=2)[0, 0]
     assert first_pair < c10[0, 0] < nastran_static
     assert (nastran_static - c10[0, 0]) / nastran_static < 1e-3

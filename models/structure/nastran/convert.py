@@ -15,21 +15,21 @@ Deck -> FEModel (``deck_to_model``)
   ``cbeam_lumped_torsion=True`` (default) it is added as a point inertia about the member axis.
 * PARAM WTMASS scales every mass; AUTOSPC (NASTRAN's default YES) fixes grids that no element,
   rigid link or SPC connects (their mass, if any, leaves the dynamics, as in NASTRAN).
-* Our beam is Euler-Bernoulli and our shell Kirchhoff (DKT): transverse shear flexibility
-  (PBAR K1/K2, the shear factors NASTRAN derives for PBARL/PBEAML library sections, PSHELL MID3)
-  is neglected with a warning (``transverse_shear="warn"``) or refused (``"error"``). It
-  scales as (radius / length)^2: 1.4% on the first mode of the reference cantilever (length /
-  radius = 10), under 0.1% on a member's own bending modes for length / radius above 40.
+* Transverse shear of bars: PBAR K1/K2 -> ``BeamSection.ky``/``kz`` (our shear-flexible beam);
+  PBARL/PBEAML ROD -> ``ky = kz = ROD_SHEAR_FACTOR`` (0.9, the factor NASTRAN derives for a
+  solid circular library section, as its f06 prints). Shear flexibility our elements cannot
+  represent (TUBE library sections, PSHELL MID3: our shell is Kirchhoff, DKT) is neglected with
+  a warning (``transverse_shear="warn"``) or refused (``"error"``).
 
 FEModel -> cards (``model_to_cards``)
 -------------------------------------
 GRID in ``node_ids`` order (in an integer-origin CORD2R parallel to basic when the field
 would round its basic coordinates, see ``model_to_cards``); one MAT1 per distinct Material (G
 blank: NASTRAN derives the same E / (2 (1 + nu))); one PBAR per distinct (section, material)
-with K1/K2 blank (no shear flexibility, as our element); CBAR with the stored orientation
-vector; CQUAD4/CTRIA3 + PSHELL (MID3 blank: no transverse shear, as DKT); CONM2; RBE2 123456;
-SPC1 grouped by component; EIGRL up to the cutoff frequency with mass normalisation; PARAM
-COUPMASS 1 for consistent mass. Element ids are the FEModel's.
+with K1/K2 from the section's shear factors (blank when rigid in shear); CBAR with the stored
+orientation vector; CQUAD4/CTRIA3 + PSHELL (MID3 blank: no transverse shear, as DKT); CONM2;
+RBE2 123456; SPC1 grouped by component; EIGRL up to the cutoff frequency with mass
+normalisation; PARAM COUPMASS 1 for consistent mass. Element ids are the FEModel's.
 """
 
 from __future__ import annotations
@@ -76,6 +76,8 @@ __all__ = [
 
 MASS_OPTIONS = ("deck", "lumped", "consistent")
 SHEAR_OPTIONS = ("warn", "error")
+#: Shear area factor NASTRAN derives for a PBARL/PBEAML ROD (solid circle), as its f06 prints.
+ROD_SHEAR_FACTOR = 0.9
 #: Relative tolerance on MAT1 G against E / (2 (1 + nu)) when all three are given.
 G_RTOL = 1e-3
 
@@ -178,24 +180,28 @@ class _Builder:
         if isinstance(p, Pbar):
             if p.nsm or p.i12:
                 raise NastranError(f"PBAR {p.pid}: NSM and I12 must be 0 (not supported)", p.source)
-            if p.k1 is not None or p.k2 is not None:
-                self.shear(p.pid, f"PBAR {p.pid} has shear factors K1/K2", p.source)
-            return self.guard(p, lambda: BeamSection(A=p.A, Iy=p.i2, Iz=p.i1, J=p.j))
+            return self.guard(
+                p, lambda: BeamSection(A=p.A, Iy=p.i2, Iz=p.i1, J=p.j, ky=p.k1, kz=p.k2)
+            )
         if p.nsm:
             raise NastranError(f"{name} {p.pid}: NSM must be 0 (not supported)", p.source)
-        self.shear(
-            p.pid,
-            f"{name} {p.pid} {p.kind}: NASTRAN derives shear factors for library sections "
-            "(K1 = K2 = 0.9 for ROD in the reference run)",
-            p.source,
-        )
+        shear = ROD_SHEAR_FACTOR if p.kind == "ROD" else None
+        if shear is None:
+            self.shear(
+                p.pid,
+                f"{name} {p.pid} {p.kind}: NASTRAN derives shear factors for library sections",
+                p.source,
+            )
         r = p.dims[0]
         r_in = p.dims[1] if p.kind == "TUBE" else 0.0
         if not 0.0 <= r_in < r:
             raise NastranError(f"{name} {p.pid}: need 0 <= inner < outer radius", p.source)
         inertia = np.pi * (r**4 - r_in**4) / 4.0
         area = np.pi * (r**2 - r_in**2)
-        return self.guard(p, lambda: BeamSection(A=area, Iy=inertia, Iz=inertia, J=2 * inertia))
+        return self.guard(
+            p,
+            lambda: BeamSection(A=area, Iy=inertia, Iz=inertia, J=2 * inertia, ky=shear, kz=shear),
+        )
 
     # ------------------------------------------------------------ model pieces
     def grids(self) -> None:
@@ -427,7 +433,8 @@ def model_to_cards(
         if key[0] == "bar":
             sec = key[1]
             reals = (float(sec.A), float(sec.Iz), float(sec.Iy), float(sec.J))  # ints would be
-            cards.append(Pbar(pid, key[2], *reals))  # written as NASTRAN integers
+            ky, kz = (None if k is None else float(k) for k in (sec.ky, sec.kz))
+            cards.append(Pbar(pid, key[2], *reals, k1=ky, k2=kz))
         else:
             cards.append(Pshell(pid, key[2], float(key[1]), key[2]))
     cards += [Mat1(mid, float(m.E), None, float(m.nu), float(m.rho)) for m, mid in mids.items()]
