@@ -127,6 +127,12 @@ class BlockSweep:
             for i, n in enumerate(diagram.block(name).output_names)
         ]
         self._compose(outs, u_rows, stoch, inj, memory_bytes)
+        # spectra of the sources that are not swept are evaluated (and checked) once
+        self._spectra = {
+            g.name: evaluate_spectrum(g, self.f_hz)
+            for g in self.groups
+            if g.source not in self.sources
+        }
 
     def _compose(self, outs, u_rows, stoch, inj, memory_bytes) -> None:
         plan = compile_diagram(self.diagram, cut=self.blocks)
@@ -175,7 +181,12 @@ class BlockSweep:
         eye = np.eye(nu)[None]
         Z = np.linalg.solve(eye - self.T_uv @ H, self.T_ud)
         T = self.T_yd + (self.T_yv @ H) @ Z
-        S_list = [evaluate_spectrum(_group(g, blocks), f) for g in self.groups]
+        S_list = [
+            self._spectra[g.name]
+            if g.name in self._spectra
+            else evaluate_spectrum(_group(g, blocks), f)
+            for g in self.groups
+        ]
         variance = w @ sum(
             _diag_quad(T[:, :, s], S, T[:, :, s]) for S, s in zip(S_list, self.slices, strict=True)
         )
