@@ -39,7 +39,7 @@ def fig_transfer_acs(result: SimulationResult, output: str = "OPD13", signal: st
         perf = result.results[name].performance
         H = perf.transfer(f"rwa:y:{signal}", output)
         mag.loglog(perf.f_hz, np.abs(H), label=name)
-        phase.semilogx(perf.f_hz, np.degrees(np.unwrap(np.angle(H))), label=name)
+        phase.semilogx(perf.f_hz, np.degrees(np.angle(H)), label=name)
     mag.set_ylabel(f"|{output} / {signal}| [SI]")
     phase.set_ylabel("phase [deg]")
     phase.set_xlabel("frequency [Hz]")

@@ -52,7 +52,9 @@ def test_first_flexible_modes_vs_table_7_1(nominal_spacecraft, nominal_modes):
 def test_first_bending_is_symmetric(nominal_spacecraft, nominal_modes):
     sc = nominal_spacecraft
     z = [nominal_modes.at(sc.critical_nodes[f"primary{i}"])[2, 6] for i in range(1, 5)]
-    assert z[0] == pytest.approx(z[3], rel=1e-6) and z[1] == pytest.approx(z[2], rel=1e-6)
+    # Eigenvector precision ~ eigenvalue precision (1e-7 on this ill-conditioned model, see
+    # models.structure.eigen) / relative gap to mode 8 (2.6%): 1e-5 still rejects any asymmetry.
+    assert z[0] == pytest.approx(z[3], rel=1e-5) and z[1] == pytest.approx(z[2], rel=1e-5)
     assert np.sign(z[0]) != np.sign(z[1])  # ends against the middle apertures
 
 
