@@ -32,6 +32,7 @@ def main() -> None:
     ap.add_argument("--small", action="store_true")
     ap.add_argument("--sample", type=int, default=3, help="run_simulation calls timed")
     ap.add_argument("--modulus", type=int, default=0, help="run the modulus study, N points")
+    ap.add_argument("--sweep-only", action="store_true", help="only the isolator sweep timing")
     ap.add_argument("--ppb", type=float, default=4.0, help="fine-grid points per bandwidth")
     args = ap.parse_args()
     if args.small:
@@ -59,6 +60,8 @@ def main() -> None:
     print(f"isolator sweep: cut {t_cut:.2f} s + 100 points {t_sweep:.2f} s (with gradients); "
           f"run_simulation {t_run:.2f} s/call -> 100 calls {100 * t_run:.1f} s; "
           f"ratio {100 * t_run / (t_cut + t_sweep):.1f}x")  # fmt: skip
+    if args.sweep_only:
+        return
     t = time.perf_counter()
     sens = fe_sensitivities(model, ["truss_modulus"])
     basis = reduced_basis(sens, model.solution.modes)
