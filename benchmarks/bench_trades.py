@@ -54,9 +54,14 @@ def main() -> None:
         ev([corner])
     t_sweep = time.perf_counter() - t
     t = time.perf_counter()
+    t_analysis = 0.0
     for corner in corners[: args.sample]:
-        run_simulation(d.replace(isolator_corner_hz=float(corner)), c, variants=[VARIANT])
+        # the FE cache is keyed on the whole design vector, so each call also re-solves modes
+        res = run_simulation(d.replace(isolator_corner_hz=float(corner)), c, variants=[VARIANT])
+        t_analysis += res.timings_s[VARIANT] / args.sample
     t_run = (time.perf_counter() - t) / args.sample
+    print(f"run_simulation analysis step alone {t_analysis:.2f} s/call -> ratio "
+          f"{100 * t_analysis / (t_cut + t_sweep):.1f}x")  # fmt: skip
     print(f"isolator sweep: cut {t_cut:.2f} s + 100 points {t_sweep:.2f} s (with gradients); "
           f"run_simulation {t_run:.2f} s/call -> 100 calls {100 * t_run:.1f} s; "
           f"ratio {100 * t_run / (t_cut + t_sweep):.1f}x")  # fmt: skip
