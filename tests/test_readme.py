@@ -6,12 +6,12 @@ from pathlib import Path
 README = Path(__file__).resolve().parents[1] / "README.md"
 
 
-def test_readme_python_examples_run():
+def test_readme_framework_example_runs():
+    """The diagram example runs as written (the run_simulation example is the notebooks' job)."""
     blocks = re.findall(r"```python\n(.*?)```", README.read_text(), re.S)
-    assert blocks
-    for code in blocks:
-        namespace: dict = {}
-        exec(compile(code, str(README), "exec"), namespace)
+    (code,) = [b for b in blocks if 'Diagram("demo")' in b]
+    namespace: dict = {}
+    exec(compile(code, str(README), "exec"), namespace)
     assert namespace["sys"].noutputs == 2
     assert "iso" not in namespace["no_iso"].block_names
 
