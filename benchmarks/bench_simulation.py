@@ -58,16 +58,28 @@ def main() -> None:
     t0 = time.perf_counter()
     fast_full = frequency_response(diagram, f)
     t_fast = time.perf_counter() - t0
-    ours = np.moveaxis(frequency_response(diagram, subset).data, 0, -1)
-    scale = np.max(np.abs(ref), axis=-1, keepdims=True)
-    err = np.max(np.abs(ours - ref) / np.where(scale > 0, scale, 1.0))
+    ours = frequency_response(diagram, subset).data
+    ref = np.moveaxis(ref, -1, 0)
+    dense = np.stack([sys.C @ np.linalg.solve(2j * np.pi * fk * np.eye(sys.nstates) - sys.A, sys.B)
+                      for fk in subset])  # fmt: skip
+    err_ct, err_dense = _relative_error(ours, ref), _relative_error(ours, dense)
     print(f"CL_ACS state space: {sys.nstates} states, interconnect {t_interconnect:.1f} s")
     print(f"python-control frequency_response, {f.size} freqs (extrapolated from "
           f"{subset.size}): {t_ct:.1f} s")  # fmt: skip
     print(f"fast path frequency_response, {f.size} freqs: {t_fast:.2f} s "
           f"(shape {fast_full.data.shape})")  # fmt: skip
-    print(f"ratio python-control / fast path: {t_ct / t_fast:.0f}x; "
-          f"max difference relative to each transfer function's peak: {err:.1e}")  # fmt: skip
+    print(f"ratio python-control / fast path: {t_ct / t_fast:.0f}x")
+    print(
+        "max difference per output row and frequency, relative to the row's largest entry: "
+        f"vs python-control {err_ct:.1e}, vs dense LU solve of the same A, B, C, D "
+        f"{err_dense:.1e}, python-control vs dense {_relative_error(ref, dense):.1e}"
+    )
+
+
+def _relative_error(H: np.ndarray, reference: np.ndarray) -> float:
+    """Largest |H - reference| per output row and frequency over that row's largest entry."""
+    scale = np.max(np.abs(reference), axis=2, keepdims=True)
+    return float(np.max(np.abs(H - reference) / np.where(scale > 0, scale, 1.0)))
 
 
 if __name__ == "__main__":
