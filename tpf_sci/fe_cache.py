@@ -44,6 +44,15 @@ __all__ = [
 
 #: Version of the code that produces a solution; part of every key.
 CODE_VERSION = "tpf_sci.fe/1"
+#: Fields that cannot change the FE model (control, disturbance, optics-only, requirements):
+#: left out of the cache key, so a control trade reuses the cached modes. Any other field,
+#: including one added later, is part of the key.
+NON_STRUCTURAL_FIELDS = frozenset({
+    "isolator_corner_hz", "isolator_damping", "oc_bandwidth_hz", "acs_bandwidth_factor",
+    "modal_damping", "wheel_speed_min_rpm", "wheel_speed_max_rpm", "image_distance",
+    "sensor_noise_opd", "sensor_noise_dwt", "sensor_noise_dbs",
+    "requirement_opd", "requirement_dwt", "requirement_dbs",
+})  # fmt: skip
 #: Environment variable overriding the default cache directory.
 ENV_VAR = "TPF_SCI_CACHE"
 _DEFAULT_DIR = ".tpf_cache"
@@ -98,19 +107,26 @@ def cache_key(
     beam_mass: str = "consistent",
     shell_mass: str = "consistent",
 ) -> str:
-    """Hex sha256 of the inputs' field values, the mass options and `CODE_VERSION`."""
+    """Hex sha256 of the structural field values, the mass options and `CODE_VERSION`.
+
+    Fields in `NON_STRUCTURAL_FIELDS` are left out (they do not change the FE model).
+    """
     options = options or StructureOptions()
     text = repr(
         (
             CODE_VERSION,
-            dataclasses.asdict(design),
-            dataclasses.asdict(constants),
+            _structural(design),
+            _structural(constants),
             dataclasses.asdict(options),
             beam_mass,
             shell_mass,
         )
     )
     return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _structural(vector: DesignVector | ConstantsVector) -> dict:
+    return {k: v for k, v in dataclasses.asdict(vector).items() if k not in NON_STRUCTURAL_FIELDS}
 
 
 def cache_dir(directory: str | Path | None = None) -> Path:

@@ -49,7 +49,10 @@ def test_key_depends_on_every_input():
     base = cache_key(DESIGN, CONSTANTS)
     assert len(base) == 64 and base == cache_key(DESIGN, CONSTANTS, StructureOptions())
     assert cache_key(DESIGN.replace(truss_modulus=70e9), CONSTANTS) != base
-    assert cache_key(DESIGN, CONSTANTS.replace(modal_damping=0.002)) != base
+    assert cache_key(DESIGN, CONSTANTS.replace(mesh_res=4)) != base
+    # control and disturbance fields do not change the FE model: same key, modes reused
+    assert cache_key(DESIGN.replace(isolator_corner_hz=3.0), CONSTANTS) == base
+    assert cache_key(DESIGN, CONSTANTS.replace(modal_damping=0.002)) == base
     assert cache_key(DESIGN, CONSTANTS, StructureOptions(hexapod_strut_radius=0.02)) != base
     assert cache_key(DESIGN, CONSTANTS, beam_mass="lumped") != base
 
