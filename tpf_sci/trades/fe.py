@@ -250,7 +250,7 @@ def fe_rms_gradient(
     shape derivatives at the plant's nodes) and the ACS (bandwidth through ``d f_1`` and gains
     through the inertia; the ACS response is linear in the inertia).
     """
-    from tpf_sci.trades.gradients import directional_rms_gradient
+    from blocks.sensitivity import directional_rms_gradient
 
     diagram = model.variant(variant)
     grid = model.grid if grid is None else grid
