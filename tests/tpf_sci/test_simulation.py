@@ -42,8 +42,11 @@ def test_optical_control_reduces_every_metric_several_fold(result):
 
 
 def test_isolator_reduces_every_metric(result):
-    for base, iso in (("OL", "OL_ISO"), ("CL_OC", "CL_ISO_OC"), ("CL_ACS_SN_OC",
-                                                                 "CL_ISO_ACS_SN_OC")):
+    for base, iso in (
+        ("OL", "OL_ISO"),
+        ("CL_OC", "CL_ISO_OC"),
+        ("CL_ACS_SN_OC", "CL_ISO_ACS_SN_OC"),
+    ):
         assert np.all(_rms(result, iso) < _rms(result, base)), base
 
 
