@@ -113,8 +113,9 @@ def fig_mode_contributions(
     """Variance contribution of the most important modes to one output of one variant."""
     unit, scale = UNITS[metric(output)]
     ax = plot_mode_contributions(result.results[variant].performance, output, top=20,
-                                 scale=scale**2, unit=unit + "^2")  # fmt: skip
+                                 scale=scale, unit=unit)  # fmt: skip
     ax.set_title(f"Modal variance contributions to {output}, {variant}")
+    ax.figure.tight_layout()
     return ax.figure
 
 

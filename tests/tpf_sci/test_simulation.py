@@ -99,3 +99,16 @@ def test_fast_path_equals_python_control(result, name):
 def test_unknown_variant_is_refused_before_any_work():
     with pytest.raises(VariantError, match="CL_XYZ"):
         run_simulation(variants=["OL", "CL_XYZ"])
+
+
+def test_report_figures_are_written_with_report_units(result, tmp_path):
+    from tpf_sci.figures import fig_mode_contributions, write_figures
+
+    paths = write_figures(result, tmp_path)
+    names = {p.stem for p in paths}
+    assert {"fig7_2_transfer_acs", "fig7_4_cumulative_acs", "table7_4_bars"} <= names
+    assert all(p.stat().st_size > 10_000 for p in paths)
+    fig = fig_mode_contributions(result, "CL_ISO_ACS_SN_OC", "OPD13")
+    bars = sum(patch.get_height() for patch in fig.axes[0].patches)
+    total_nm2 = result.rms("CL_ISO_ACS_SN_OC", "OPD13") ** 2 * 1e18
+    assert 0.5 * total_nm2 < bars < 1.01 * total_nm2
