@@ -128,39 +128,10 @@ def rms_gradient(
     if grid is None:
         grid = frequency_grid(diagram, input_spectra=input_spectra)
     f = grid.f_hz if isinstance(grid, FrequencyGrid) else FrequencyGrid.from_array(grid).f_hz
-    plan = compile_diagram(diagram)
-    outs, out_names = output_signals(diagram, outputs)
-    stoch = [c for g in groups for c in g.columns]
-    n_s = len(stoch)
-    slices = group_slices(groups)
-    perturbed = list(dict.fromkeys(b.name for b, _ in refs if not b.is_source))
-    inj, columns = {}, list(stoch)
-    for name in perturbed:
-        block = diagram.block(name)
-        inj[name] = slice(len(columns), len(columns) + block.n_outputs)
-        columns += [Column("output", name, i, n) for i, n in enumerate(block.output_names)]
-    weights = trapezoid_weights(f)
-    variance = np.zeros(len(outs))
-    dvar = np.zeros((len(outs), len(refs)))
-    for sl in chunks(f.size, chunk_size(plan, len(columns), memory_bytes)):
-        fc, w = f[sl], weights[sl]
-        Y, U = compose(plan, fc, columns, outs, record_inputs=perturbed)
-        T = Y[:, :, :n_s]
-        S_list = [evaluate_spectrum(g, fc) for g in groups]
-        variance += w @ np.einsum("fii->fi", output_psd(T, S_list, slices)).real
-        for k, (block, param) in enumerate(refs):
-            if block.is_source:
-                gi = next(i for i, g in enumerate(groups) if g.source == block.name)
-                dS = block.spectrum_derivative(fc, param)
-                d = _diag_quadratic(T[:, :, slices[gi]], dS, T[:, :, slices[gi]])
-            else:
-                dH = block.response_derivative(fc, param)
-                dT = Y[:, :, inj[block.name]] @ (dH @ U[block.name][:, :, :n_s])
-                d = 2 * sum(
-                    _diag_quadratic(dT[:, :, s], S, T[:, :, s])
-                    for S, s in zip(S_list, slices, strict=True)
-                )
-            dvar[:, k] += w @ d
+    directions = [{block.name: _derivative(block, param)} for block, param in refs]
+    out_names, variance, dvar = _variance_derivatives(
+        diagram, f, groups, outputs, directions, memory_bytes
+    )
     rms = np.sqrt(variance)
     zero = rms == 0
     if np.any(zero & np.any(dvar != 0, axis=1)):
@@ -247,35 +218,72 @@ def directional_rms_gradient(
     groups, _ = stochastic_groups(diagram)
     if not groups:
         raise PerformanceError(f"{diagram.name}: no stochastic input")
-    names = list(dict.fromkeys(b for d in directions for b in d))
-    for name in names:
+    out_names, variance, dvar = _variance_derivatives(
+        diagram, f, groups, outputs, directions, memory_bytes
+    )
+    rms = np.sqrt(variance)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        drms = np.where(rms[:, None] > 0, dvar / (2 * rms[:, None]), 0.0)
+    return tuple(out_names), rms, dvar, drms
+
+
+def _derivative(block: Block, param: str) -> ResponseDerivative:
+    """``f -> d spectrum`` of a source parameter, or ``f -> d response`` of a block's."""
+    if block.is_source:
+        return lambda f: block.spectrum_derivative(f, param)
+    return lambda f: block.response_derivative(f, param)
+
+
+def _variance_derivatives(
+    diagram: Diagram,
+    f: np.ndarray,
+    groups: Sequence,
+    outputs: Sequence[str] | None,
+    directions: Sequence[Mapping[str, ResponseDerivative]],
+    memory_bytes: float,
+) -> tuple[list[str], np.ndarray, np.ndarray]:
+    """Output names, variance ``(ny,)`` and d variance along each direction ``(ny, n_dir)``.
+
+    A direction maps block names to derivatives: of the response for ordinary blocks
+    (``dT = T_b dH U_b``, ``d var = 2 Re diag(dT S T^H)``), of the spectrum for sources
+    (``d var = Re diag(T dS T^H)``).
+    """
+    for name in {b for d in directions for b in d}:
         diagram.block(name)
+    perturbed = list(dict.fromkeys(
+        b for d in directions for b in d if not diagram.block(b).is_source
+    ))  # fmt: skip
     plan = compile_diagram(diagram)
     outs, out_names = output_signals(diagram, outputs)
     stoch = [c for g in groups for c in g.columns]
     n_s, slices = len(stoch), group_slices(groups)
     inj, columns = {}, list(stoch)
-    for name in names:
+    for name in perturbed:
         block = diagram.block(name)
         inj[name] = slice(len(columns), len(columns) + block.n_outputs)
         columns += [Column("output", name, i, n) for i, n in enumerate(block.output_names)]
-    w_all = trapezoid_weights(f)
+    weights = trapezoid_weights(f)
     variance = np.zeros(len(outs))
     dvar = np.zeros((len(outs), len(directions)))
     for sl in chunks(f.size, chunk_size(plan, len(columns), memory_bytes)):
-        fc, w = f[sl], w_all[sl]
-        Y, U = compose(plan, fc, columns, outs, record_inputs=names)
+        fc, w = f[sl], weights[sl]
+        Y, U = compose(plan, fc, columns, outs, record_inputs=perturbed)
         T = Y[:, :, :n_s]
         S_list = [evaluate_spectrum(g, fc) for g in groups]
         variance += w @ np.einsum("fii->fi", output_psd(T, S_list, slices)).real
         for k, direction in enumerate(directions):
-            dT = sum(Y[:, :, inj[b]] @ (dH(fc) @ U[b][:, :, :n_s]) for b, dH in direction.items())
-            d = sum(
-                2 * np.sum((dT[:, :, s] @ S) * np.conj(T[:, :, s]), axis=2).real
+            d = np.zeros((fc.size, len(outs)))
+            dT = np.zeros_like(T)
+            for name, derivative in direction.items():
+                if diagram.block(name).is_source:
+                    gi = next(i for i, g in enumerate(groups) if g.source == name)
+                    Tg = T[:, :, slices[gi]]
+                    d += _diag_quadratic(Tg, derivative(fc), Tg)
+                else:
+                    dT += Y[:, :, inj[name]] @ (derivative(fc) @ U[name][:, :, :n_s])
+            d += 2 * sum(
+                _diag_quadratic(dT[:, :, s], S, T[:, :, s])
                 for S, s in zip(S_list, slices, strict=True)
             )
             dvar[:, k] += w @ d
-    rms = np.sqrt(variance)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        drms = np.where(rms[:, None] > 0, dvar / (2 * rms[:, None]), 0.0)
-    return tuple(out_names), rms, dvar, drms
+    return out_names, variance, dvar
