@@ -43,6 +43,7 @@ __all__ = [
     "band_limited",
     "build_model",
     "run_simulation",
+    "rwa_disturbance",
     "sensor_noise_levels",
 ]
 
@@ -142,11 +143,30 @@ def band_limited(source: SourceBlock, f_max_hz: float) -> SourceBlock:
     )  # fmt: skip
 
 
-def _assembly(constants: ConstantsVector) -> WheelAssembly:
-    return WheelAssembly(
-        speeds=SpeedRange(constants.wheel_speed_min_rpm, constants.wheel_speed_max_rpm),
-        wheel_mass_kg=constants.wheel_mass,
-    )
+def rwa_disturbance(
+    constants: ConstantsVector,
+    options: SimulationOptions | None = None,
+    assembly: WheelAssembly | None = None,
+) -> SourceBlock:
+    """The RWA source block ``rwa`` of the integrated model (frequency domain, exact PSD).
+
+    Parameters
+    ----------
+    constants : ConstantsVector
+        Wheel speed range, wheel mass and ``f_max_hz`` (the band limit).
+    options : SimulationOptions, optional
+        ``disturbance_band_limit`` decides whether the PSD stops at ``f_max_hz``.
+    assembly : WheelAssembly, optional
+        Wheels and mounts; default three orthogonal E-wheels over the constants' speed range.
+    """
+    options = options or SimulationOptions()
+    if assembly is None:
+        assembly = WheelAssembly(
+            speeds=SpeedRange(constants.wheel_speed_min_rpm, constants.wheel_speed_max_rpm),
+            wheel_mass_kg=constants.wheel_mass,
+        )
+    rwa = rwa_source("rwa", assembly, options=None, reference=None)
+    return band_limited(rwa, constants.f_max_hz) if options.disturbance_band_limit else rwa
 
 
 def build_model(
@@ -174,9 +194,7 @@ def build_model(
         outputs={name: solution.critical_nodes[name] for name in (*CRITICAL_NODES, "bus")},
         damping=constants.modal_damping,
     )  # fmt: skip
-    rwa = rwa_source("rwa", _assembly(constants), options=None, reference=None)
-    if options.disturbance_band_limit:
-        rwa = band_limited(rwa, constants.f_max_hz)
+    rwa = rwa_disturbance(constants, options)
     flexible = solution.modes.frequencies_hz[solution.modes.n_rigid :]
     first = float(flexible[0])
     acs_bw = design.acs_bandwidth_factor * first

@@ -232,10 +232,7 @@ def _require(block: Any, parameter: str) -> None:
 
 
 def _rwa(model: Any, hi_rpm: float):
-    from models.disturbances.assembly import WheelAssembly
-    from models.disturbances.broadband import SpeedRange
-    from models.disturbances.rwa import rwa_source
-    from tpf_sci.simulation import band_limited
+    from tpf_sci.simulation import rwa_disturbance
 
     c = model.constants
     if not hi_rpm > c.wheel_speed_min_rpm:
@@ -243,11 +240,7 @@ def _rwa(model: Any, hi_rpm: float):
             f"wheel_speed_max_rpm must exceed wheel_speed_min_rpm = {c.wheel_speed_min_rpm}, "
             f"got {hi_rpm}"
         )
-    assembly = WheelAssembly(
-        speeds=SpeedRange(c.wheel_speed_min_rpm, hi_rpm), wheel_mass_kg=c.wheel_mass
-    )
-    rwa = rwa_source("rwa", assembly, options=None, reference=None)
-    return band_limited(rwa, c.f_max_hz) if model.options.disturbance_band_limit else rwa
+    return rwa_disturbance(c.replace(wheel_speed_max_rpm=hi_rpm), model.options)
 
 
 def _regenerate(model: Any, truss_modulus: float):
