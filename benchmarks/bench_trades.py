@@ -8,20 +8,22 @@
 3. With ``--modulus N``: the chapter-8 study itself (N points over 0.8-1.2, reduced basis, RWA
    and white noise, fine/half/coarse grids) and its swing summary.
 
-Usage: ``python benchmarks/bench_trades.py [--small] [--sample N] [--modulus N]``; ``--small``
-uses the reduced-size model of the tests (n_bays 8, mesh_res 1, f_max 20 Hz).
+Usage: ``python benchmarks/bench_trades.py [--small] [--sample N] [--modulus N [--out CSV]]``;
+``--small`` uses the reduced-size model of the tests (n_bays 8, mesh_res 1, f_max 20 Hz).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import time
+from pathlib import Path
 
 import numpy as np
 
 from tpf_sci.design import ConstantsVector, DesignVector
 from tpf_sci.simulation import build_model, run_simulation
-from tpf_sci.trades import TradeEvaluator, fe_sensitivities, reduced_basis, reduced_modes, scaled
+from tpf_sci.trades import TradeEvaluator, reanalysis_basis, reduced_modes, scaled
 from tpf_sci.trades.fe import structural_solution
 
 VARIANT = "CL_ISO_ACS_SN_OC"
@@ -33,6 +35,7 @@ def main() -> None:
     ap.add_argument("--sample", type=int, default=3, help="run_simulation calls timed")
     ap.add_argument("--modulus", type=int, default=0, help="run the modulus study, N points")
     ap.add_argument("--sweep-only", action="store_true", help="only the isolator sweep timing")
+    ap.add_argument("--out", default=None, help="CSV file for the modulus study")
     ap.add_argument("--ppb", type=float, default=4.0, help="fine-grid points per bandwidth")
     args = ap.parse_args()
     if args.small:
@@ -43,7 +46,7 @@ def main() -> None:
     model = build_model(d, c)
     print(f"grid {len(model.grid)} points, {model.solution.modes.n_modes} modes")
     if args.modulus:
-        modulus(model, args.modulus, args.ppb)
+        modulus(model, args.modulus, args.ppb, args.out)
         return
     corners = np.linspace(1, 25, 100)
     t = time.perf_counter()
@@ -68,40 +71,57 @@ def main() -> None:
     if args.sweep_only:
         return
     t = time.perf_counter()
-    sens = fe_sensitivities(model, ["truss_modulus"])
-    basis = reduced_basis(sens, model.solution.modes)
+    basis = reanalysis_basis(model, ["truss_modulus"])
     t_basis = time.perf_counter() - t
     scales = np.linspace(0.8, 1.2, 1000)
     t = time.perf_counter()
     for s in scales[:: 1000 // 20]:
-        reduced_modes(model, basis, sens, [s - 1])
+        reduced_modes(model, basis, [s - 1])
     t_red = (time.perf_counter() - t) / 20
     t = time.perf_counter()
     structural_solution(*scaled(d, c, "truss_modulus", 1.01), model.options.structure, "sparse")
     t_full = time.perf_counter() - t
-    print(f"modulus sweep: basis {basis.size} vectors built in {t_basis:.1f} s; reduced solve "
-          f"{t_red:.3f} s/point -> 1000 points {t_basis + 1000 * t_red:.0f} s; full FE re-solve "
+    print(f"modulus sweep: basis {basis.basis.size} vectors built in {t_basis:.1f} s; reduced "
+          f"solve {t_red:.3f} s/point -> 1000 points {t_basis + 1000 * t_red:.0f} s; full FE "
+          f"re-solve "
           f"{t_full:.1f} s/point -> 1000 points {1000 * t_full:.0f} s; ratio "
           f"{1000 * t_full / (t_basis + 1000 * t_red):.1f}x (eigen-solutions only)")  # fmt: skip
 
 
-def modulus(model, n: int, ppb: float) -> None:
+def modulus(model, n: int, ppb: float, out: str | None) -> None:
     """The chapter-8 study on the reduced basis, with its grid-convergence summary."""
     from blocks.freqgrid import frequency_grid
     from tpf_sci.trades import modulus_study, swing_summary
 
     t = time.perf_counter()
-    sens = fe_sensitivities(model, ["truss_modulus"])
-    basis = reduced_basis(sens, model.solution.modes)
-    print(f"sensitivities + basis ({basis.size} vectors): {time.perf_counter() - t:.0f} s")
+    basis = reanalysis_basis(model, ["truss_modulus"])
+    print(f"basis modes to {basis.complete_to_hz:.1f} Hz, sensitivities + basis "
+          f"({basis.basis.size} vectors): {time.perf_counter() - t:.0f} s")  # fmt: skip
     grid = frequency_grid(model.variant("OL"), points_per_bandwidth=ppb, f_min=0.05,
                           f_max=model.constants.f_max_hz * 1.0001)  # fmt: skip
     t = time.perf_counter()
-    study = modulus_study(model, basis, sens, np.linspace(0.8, 1.2, n), grid)
+    study = modulus_study(model, basis, np.linspace(0.8, 1.2, n), grid)
     print(f"{n} points: {time.perf_counter() - t:.0f} s, grids {study.grid_sizes}")
+    if out:
+        save_study(study, out)
     for (dist, key), v in swing_summary(study).items():
         print(f"OPD13 {dist:5} {key:6}: swing {v['swing']:.3%}, extrema {v['extrema']}, "
               f"vs fine {v['vs_fine']:.3%}")  # fmt: skip
+
+
+def save_study(study, path: str) -> None:
+    """The study as CSV (scale, first flexible mode in Hz, then OPD RMS in nm per disturbance,
+    grid and output), written atomically."""
+    cols = {"scale": study.scales, "first_hz": study.first_hz}
+    for dist, grids in study.rms.items():
+        for key, rms in grids.items():
+            for k, name in enumerate(study.outputs):
+                cols[f"{name}_{dist}_{key}_nm"] = 1e9 * rms[:, k]
+    tmp = Path(path).with_suffix(".tmp")
+    np.savetxt(tmp, np.column_stack(list(cols.values())), delimiter=",", fmt="%.10g",
+               header=",".join(cols), comments="")  # fmt: skip
+    os.replace(tmp, path)
+    print(f"wrote {path}")
 
 
 if __name__ == "__main__":

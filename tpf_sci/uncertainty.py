@@ -101,23 +101,22 @@ class ReanalysisData:
     ----------
     model : TPFModel
         The nominal model.
-    sensitivities : FESensitivities
-        Modal sensitivities to a scale factor on ``truss_modulus``.
-    basis : ReducedBasis
-        Nominal modes and their derivatives.
+    basis : ReanalysisBasis
+        Nominal modes (to ``(1 + margin) f_max``) and their derivatives for a scale factor on
+        ``truss_modulus``.
     """
 
     model: Any
-    sensitivities: Any
     basis: Any
 
     @classmethod
-    def build(cls, model: Any) -> ReanalysisData:
-        """Sensitivities and reduced basis of ``model`` for the truss modulus."""
-        from tpf_sci.trades.fe import fe_sensitivities, reduced_basis
+    def build(cls, model: Any, margin: float | None = None) -> ReanalysisData:
+        """Reduced basis of ``model`` for the truss modulus (``margin`` default
+        `tpf_sci.trades.fe.BASIS_MARGIN`)."""
+        from tpf_sci.trades.fe import BASIS_MARGIN, reanalysis_basis
 
-        sens = fe_sensitivities(model, ["truss_modulus"])
-        return cls(model, sens, reduced_basis(sens, model.solution.modes))
+        margin = BASIS_MARGIN if margin is None else margin
+        return cls(model, reanalysis_basis(model, ["truss_modulus"], margin))
 
 
 def _model_of(shared: Any) -> Any:
@@ -210,14 +209,21 @@ class TPFUncertaintyModel:
 
 
 def _reduced_structure(full: Any, shared: ReanalysisData, modulus: float) -> None:
-    from tpf_sci.trades.fe import plant_and_acs, reduced_modes
+    from tpf_sci.trades.fe import plant_and_acs, reduced_modes, required_margin
 
     model = shared.model
     if not (math.isfinite(modulus) and modulus > 0):
         raise UncertaintyError(f"truss_modulus must be finite and > 0, got {modulus}")
     ds = modulus / model.design.truss_modulus - 1.0
-    modes = reduced_modes(model, shared.basis, shared.sensitivities, [ds])
-    inertia = np.diag(model.solution.inertia) + shared.sensitivities.d_inertia[0] * ds
+    reach = shared.basis.complete_to_hz / model.constants.f_max_hz - 1.0
+    if ds < 0 and required_margin(1.0 + ds) > reach:
+        raise UncertaintyError(
+            f"truss_modulus {modulus} is {ds:.1%} off nominal, beyond the reduced basis (modes to "
+            f"{shared.basis.complete_to_hz:.1f} Hz): build ReanalysisData with a margin >= "
+            f"{required_margin(1.0 + ds):.3f}"
+        )
+    modes = reduced_modes(model, shared.basis, [ds])
+    inertia = np.diag(model.solution.inertia) + shared.basis.sens.d_inertia[0] * ds
     plant, acs = plant_and_acs(model, modes, inertia)
     full.replace(plant)
     full.replace(acs)

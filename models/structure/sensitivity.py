@@ -18,16 +18,17 @@ and the derivative of the (degenerate) rigid basis is taken as
 ``d Phi_r = -1/2 Phi_r (Phi_r^T dM Phi_r)``, which keeps ``Phi_r^T M Phi_r = I`` and the rigid
 subspace; only the projector ``Phi_r Phi_r^T`` is physical, and its derivative is exact.
 
-Matrix derivatives: `matrix_derivatives` differentiates any assembly ``p -> (K, M)`` by central
-differences, which is exact up to rounding for matrices linear or quadratic in ``p`` (moduli,
-densities, a rod's area) and second-order accurate otherwise (``r^4`` of bending inertia:
-relative error ``(h/p)^2``).
+Matrix derivatives: `matrix_derivatives` differentiates any assembly ``p -> (K, M)`` by
+Richardson-extrapolated central differences (`central_difference`), exact up to rounding for
+matrices polynomial of degree <= 4 in ``p`` (moduli, densities, a rod's area r^2 and bending
+inertia r^4) and fourth-order accurate otherwise.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -35,7 +36,7 @@ import scipy.sparse.linalg as spla
 
 from models.structure.errors import FEError
 
-__all__ = ["ModalSensitivity", "matrix_derivatives", "modal_sensitivities"]
+__all__ = ["ModalSensitivity", "central_difference", "matrix_derivatives", "modal_sensitivities"]
 
 Matrix = sp.spmatrix | np.ndarray
 
@@ -175,20 +176,45 @@ def _flexible(K, M, dKs, dMs, lam_k, phi_k, Mphi_k, k, d_lam_k, d_phi_k) -> None
         d_phi_k[p] = v[:, p] + c * phi_k
 
 
-def matrix_derivatives(
-    build: Callable[[float], tuple[Matrix, Matrix]], p: float, rel_step: float = 1e-4
-) -> tuple[sp.csc_matrix, sp.csc_matrix]:
-    """``(dK/dp, dM/dp)`` of an assembly ``build(p) -> (K, M)`` by central differences.
+def central_difference(fun: Callable[[float], Any], p: float, rel_step: float = 0.1) -> Any:
+    """``d fun / dp`` by Richardson-extrapolated central differences.
 
-    Exact (up to rounding) when K and M are at most quadratic in ``p``; otherwise the relative
-    error is about ``rel_step^2``. The step is ``rel_step |p|`` (``rel_step`` if p = 0).
+    ``(4 D(h/2) - D(h)) / 3`` with ``D(h) = (fun(p + h) - fun(p - h)) / (2 h)`` and
+    ``h = rel_step |p|`` (``rel_step`` if p = 0): exact for ``fun`` polynomial of degree <= 4 in
+    ``p`` (a modulus or density enters linearly, a rod's area as r^2, its bending inertia as r^4),
+    error O(h^4) otherwise. The rounding error is about ``eps |fun| p / h``; a large step matters
+    when the result is contracted against near-null vectors (the strain energy of a stiffened,
+    nearly rigid mirror): with ``rel_step = 1e-4`` the eigenvalue derivatives of the stiffened
+    TPF mirror were 5.6e-4 off, with 0.1 they agree with finite differences of the eigenvalues.
+    ``fun`` returns anything closed under subtraction and scaling (arrays, sparse matrices).
     """
     h = rel_step * (abs(p) if p != 0 else 1.0)
-    Kp, Mp = build(p + h)
-    Km, Mm = build(p - h)
-    if sp.csc_matrix(Kp).shape != sp.csc_matrix(Km).shape:
-        raise FEError("the assembly changes size with the parameter (topology must be fixed)")
-    return (
-        sp.csc_matrix((sp.csc_matrix(Kp) - sp.csc_matrix(Km)) / (2 * h)),
-        sp.csc_matrix((sp.csc_matrix(Mp) - sp.csc_matrix(Mm)) / (2 * h)),
-    )
+
+    def central(step: float):
+        return (fun(p + step) - fun(p - step)) / (2 * step)
+
+    return (4 * central(h / 2) - central(h)) / 3
+
+
+def matrix_derivatives(
+    build: Callable[[float], tuple[Matrix, Matrix]], p: float, rel_step: float = 0.1
+) -> tuple[sp.csc_matrix, sp.csc_matrix]:
+    """``(dK/dp, dM/dp)`` of an assembly ``build(p) -> (K, M)`` by `central_difference`.
+
+    Raises
+    ------
+    FEError
+        The assembly changes size with the parameter.
+    """
+    shapes = set()
+
+    def stacked(q: float) -> sp.csc_matrix:
+        K, M = (sp.csc_matrix(a) for a in build(q))
+        shapes.add((K.shape, M.shape))
+        if len(shapes) > 1:
+            raise FEError("the assembly changes size with the parameter (topology must be fixed)")
+        return sp.block_diag([K, M], format="csc")
+
+    d = central_difference(stacked, p, rel_step)
+    n = next(iter(shapes))[0][0]
+    return sp.csc_matrix(d[:n, :n]), sp.csc_matrix(d[n:, n:])

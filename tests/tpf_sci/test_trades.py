@@ -22,13 +22,10 @@ from tpf_sci.trades import (
     follow_contour,
     isoperformance_grid,
     reanalyze,
-    reduced_basis,
-    reduced_modes,
     scaled,
     structural_solution,
     with_solution,
 )
-from tpf_sci.trades.fe import plant_and_acs
 
 VARIANT = "CL_ISO_ACS_SN_OC"
 DESIGN = DesignVector(n_bays=8, element_radius=0.01016, frame_width=1.0, frame_height=1.0)
@@ -120,34 +117,8 @@ def exact_model(model):
                                                     "dense"))  # fmt: skip
 
 
-STIFF_MIRROR = pytest.mark.xfail(
-    reason="x100-stiffened mirror: the finite-difference reference varies by ~1e-3 between step "
-    "sets (eigen-solver rounding amplified by a stiffness range of 1e11); checked unstiffened",
-    strict=False,
-)
-
-
-@pytest.fixture(scope="module")
-def unstiffened_model(tmp_path_factory):
-    """Exact-mode model with the mirror stiffening factor 1 (well-conditioned mirror)."""
-    from tpf_sci.simulation import SimulationOptions
-    from tpf_sci.spacecraft import StructureOptions
-
-    options = SimulationOptions(structure=StructureOptions(stiffening_factor=1.0))
-    model = build_model(DESIGN, CONSTANTS, options=options,
-                        cache_dir=tmp_path_factory.mktemp("fe1"))  # fmt: skip
-    return with_solution(model, structural_solution(DESIGN, CONSTANTS, options.structure,
-                                                    "dense"))  # fmt: skip
-
-
-@pytest.mark.slow
-def test_fe_gradient_mirror_modulus_unstiffened(unstiffened_model, grid):
-    _check_fe_gradient(unstiffened_model, grid, "mirror_modulus")
-
-
-@pytest.mark.slow
 @pytest.mark.parametrize("field", ["truss_modulus", "truss_density", "element_radius",
-                                   pytest.param("mirror_modulus", marks=STIFF_MIRROR)])  # fmt: skip
+                                   "mirror_modulus"])  # fmt: skip
 def test_fe_gradient_equals_full_reanalysis(exact_model, grid, field):
     _check_fe_gradient(exact_model, grid, field)
 
@@ -155,11 +126,11 @@ def test_fe_gradient_equals_full_reanalysis(exact_model, grid, field):
 def _check_fe_gradient(exact_model, grid, field):
     sens = fe_sensitivities(exact_model, [field])
     grad = fe_rms_gradient(exact_model, VARIANT, sens, grid)
-    # Steps h, h/2, h/4 with h moving the modes by 5 % of a half-power bandwidth, combined by
+    # Steps h, h/2, h/4 with h moving the modes by 10 % of a half-power bandwidth, combined by
     # Richardson extrapolation (error O(h^6)): smaller steps drown in eigen-solver rounding.
     flex = exact_model.solution.modes.frequencies_hz[6:]
     rate = np.abs(sens.d_frequencies_hz(field)[6:]) / flex
-    h0 = min(1e-2, 0.05 * CONSTANTS.modal_damping / rate.max())
+    h0 = min(1e-2, 0.2 * CONSTANTS.modal_damping / rate.max())
     fd = []
     for h in (h0, h0 / 2, h0 / 4):
         plus = reanalyze(exact_model, VARIANT, field, 1 + h, grid, solver="dense")
@@ -171,26 +142,6 @@ def _check_fe_gradient(exact_model, grid, field):
         rows = [i for i, n in enumerate(grad.output_names) if n.startswith(kind)]
         scale = np.abs(rich[rows]).max()
         assert np.max(np.abs(grad.d_rms[rows, 0] - rich[rows])) < 1e-4 * scale, kind
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("ds", [-0.2, 0.2])
-def test_reduced_basis_against_full_resolve(exact_model, grid, ds):
-    sens = fe_sensitivities(exact_model, ["truss_modulus"])
-    basis = reduced_basis(sens, exact_model.solution.modes)
-    modes = reduced_modes(exact_model, basis, sens, [ds])
-    full = structural_solution(*scaled(DESIGN, CONSTANTS, "truss_modulus", 1 + ds),
-                               exact_model.options.structure, "dense")  # fmt: skip
-    n = min(modes.n_modes, full.modes.n_modes) - 1
-    f_red, f_full = modes.frequencies_hz[6:n], full.modes.frequencies_hz[6:n]
-    assert np.max(np.abs(f_red / f_full - 1)) < 5e-3
-    plant, acs = plant_and_acs(exact_model, modes, np.diag(exact_model.solution.inertia))
-    diagram = exact_model.variant(VARIANT).copy()
-    diagram.replace(plant)
-    diagram.replace(acs)
-    red = analyze(diagram, grid, modal=False, check_stability=False)
-    ref = reanalyze(exact_model, VARIANT, "truss_modulus", 1 + ds, grid, solver="dense")
-    assert np.max(np.abs(red.rms / ref.rms - 1)) < 1e-2
 
 
 def test_unknown_field_is_named():

@@ -162,12 +162,17 @@ def test_truss_modulus_by_reduced_basis_at_nominal(model, func, reference):
     np.testing.assert_allclose([nominal[o] for o in OUTPUTS], reference, rtol=1e-5)
 
 
-@pytest.mark.slow
+def test_truss_modulus_beyond_the_basis_is_refused(model, func):
+    shared = ReanalysisData.build(model, margin=0.05)
+    with pytest.raises(UncertaintyError, match="margin >= 0.118"):
+        func({"truss_modulus": 0.8 * DESIGN.truss_modulus}, shared)
+
+
 def test_truss_modulus_reduced_basis_against_full_regeneration(model, func):
-    """Measured on this model: 1e-7 at nominal, 5e-5 at +10%; at -10% a mode entering the
-    15 Hz band (absent from the basis) makes the two differ by 3.5%."""
+    """With a basis of modes to f_max only, a mode entering the 15 Hz band at -10% made the
+    two differ by 3.5%; the basis margin (modes to 1.15 f_max) covers it."""
     shared = ReanalysisData.build(model)
-    for scale, tol in ((1.0, 1e-6), (1.1, 1e-3)):
+    for scale, tol in ((1.0, 1e-6), (1.1, 1e-3), (0.9, 1e-3)):
         params = {"truss_modulus": scale * DESIGN.truss_modulus}
         reduced, full = func(params, shared), func(params, model)
         for o in OUTPUTS:

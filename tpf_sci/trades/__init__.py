@@ -21,12 +21,16 @@ from tpf_sci.trades.block_trades import (
 )
 from tpf_sci.trades.blocksweep import BlockSweep, SweepPoint
 from tpf_sci.trades.fe import (
+    BASIS_MARGIN,
     FESensitivities,
+    ReanalysisBasis,
     fe_rms_gradient,
     fe_sensitivities,
+    reanalysis_basis,
     reanalyze,
     reduced_basis,
     reduced_modes,
+    required_margin,
     scaled,
     structural_solution,
     with_solution,
@@ -41,10 +45,11 @@ from tpf_sci.trades.regeneration import (
 )
 
 __all__ = [
-    "BLOCK_FIELDS", "BlockSweep", "ContourPath", "FESensitivities", "IsoGrid", "ModulusStudy",
-    "RegenerationSweep", "SweepPoint", "SweepResult", "TradeEvaluator", "add_sweep_parser",
-    "block_sweep", "design_sweep", "fe_rms_gradient", "fe_sensitivities", "follow_contour",
-    "isoperformance_grid", "modulus_study", "reanalyze", "reduced_basis", "reduced_modes",
+    "BASIS_MARGIN", "BLOCK_FIELDS", "BlockSweep", "ContourPath", "FESensitivities", "IsoGrid",
+    "ModulusStudy", "ReanalysisBasis", "RegenerationSweep", "SweepPoint", "SweepResult",
+    "TradeEvaluator", "add_sweep_parser", "block_sweep", "design_sweep", "fe_rms_gradient",
+    "fe_sensitivities", "follow_contour", "isoperformance_grid", "modulus_study",
+    "reanalysis_basis", "reanalyze", "reduced_basis", "reduced_modes", "required_margin",
     "requirement", "scaled", "structural_solution", "swing_summary", "taper_design", "taper_sweep",
     "with_solution",
 ]  # fmt: skip

@@ -6,10 +6,11 @@ topology (``truss_modulus``, ``truss_density``, ``element_radius``, ``mirror_mod
 handled as a *scale factor* ``s`` on the nominal value (vector fields scaled uniformly), so every
 derivative here is per unit relative change, ``d/ds = p d/dp`` at ``s = 1``.
 
-``dK/ds, dM/ds`` come from the assembled, constraint-reduced matrices at ``s = 1 -/+ h``
-(`models.structure.sensitivity.matrix_derivatives`): exact for the moduli and densities, which
-enter linearly (so ``dK/ds`` of the truss modulus is exactly the truss part of K; the mirror and
-mount moduli carry the chapter-7 stiffening factor, which scales with them). A structural change
+``dK/ds, dM/ds`` come from the assembled, constraint-reduced matrices at ``s = 1 -/+ h, h/2``
+(`models.structure.sensitivity.matrix_derivatives`, Richardson-extrapolated): exact for the
+moduli and densities, which enter linearly, and for the element radius (r^2 and r^4); so
+``dK/ds`` of the truss modulus is exactly the truss part of K (the mirror and mount moduli carry
+the chapter-7 stiffening factor, which scales with them). A structural change
 reaches three blocks of the diagram: the modal plant (frequencies and shapes), the ACS (its
 bandwidth is ``acs_bandwidth_factor`` times the first flexible mode) and the ACS gains through the
 spacecraft inertia. The "full re-analysis" `reanalyze` rebuilds exactly those from a new FE
@@ -34,21 +35,30 @@ from models.structure import Modes, assemble, mass_properties, reduce, solve_mod
 from models.structure.modal import modal_transfer
 from models.structure.plant import ModalPlant
 from models.structure.reduced import ReducedBasis
-from models.structure.sensitivity import ModalSensitivity, matrix_derivatives, modal_sensitivities
+from models.structure.sensitivity import (
+    ModalSensitivity,
+    central_difference,
+    matrix_derivatives,
+    modal_sensitivities,
+)
 from tpf_sci.design import ConstantsVector, DesignError, DesignVector
 from tpf_sci.fe_cache import FESolution, cache_key, fe_solution
 from tpf_sci.layout import CRITICAL_NODES
 from tpf_sci.spacecraft import StructureOptions, build_spacecraft
 
 __all__ = [
+    "BASIS_MARGIN",
     "FESensitivities",
+    "ReanalysisBasis",
     "StructuralMatrices",
     "fe_rms_gradient",
     "fe_sensitivities",
     "plant_and_acs",
+    "reanalysis_basis",
     "reanalyze",
     "reduced_basis",
     "reduced_modes",
+    "required_margin",
     "scaled",
     "structural_matrices",
     "structural_solution",
@@ -131,10 +141,11 @@ class FESensitivities:
         return self.modal[self.fields.index(field)].d_frequencies_hz
 
 
-def fe_sensitivities(model, fields: Sequence[str], rel_step: float = 1e-4) -> FESensitivities:
+def fe_sensitivities(model, fields: Sequence[str], rel_step: float = 0.1) -> FESensitivities:
     """Eigen-sensitivities of the model's FE solution to scale factors on ``fields``.
 
-    ``model`` is a `tpf_sci.simulation.TPFModel`.
+    ``model`` is a `tpf_sci.simulation.TPFModel`; ``rel_step`` is the `central_difference` step
+    of the matrix and inertia derivatives (exact for the moduli, densities and radii).
     """
     d, c, opt = model.design, model.constants, model.options.structure
     nominal = structural_matrices(d, c, opt)
@@ -151,9 +162,8 @@ def fe_sensitivities(model, fields: Sequence[str], rel_step: float = 1e-4) -> FE
         a, b = matrix_derivatives(build, 1.0, rel_step)
         dK.append(a)
         dM.append(b)
-        h = rel_step
-        dI.append((_inertia(*scaled(d, c, field, 1 + h), opt)
-                   - _inertia(*scaled(d, c, field, 1 - h), opt)) / (2 * h))  # fmt: skip
+        dI.append(central_difference(lambda s, field=field: _inertia(*scaled(d, c, field, s), opt),
+                                     1.0, rel_step))  # fmt: skip
     lam = np.sign(modes.omega) * modes.omega**2
     modal = modal_sensitivities(nominal.K, nominal.M, dK, dM, lam, shapes, modes.n_rigid)
     return FESensitivities(tuple(fields), nominal, tuple(dK), tuple(dM), tuple(modal), shapes,
@@ -298,6 +308,70 @@ def _acs_derivative(acs, model, d_f1: float, d_inertia: np.ndarray):
     return d_response
 
 
+BASIS_MARGIN = 0.15
+"""Default `reanalysis_basis` margin: nominal modes to 1.15 f_max, enough for stiffness scale
+factors down to 1 / 1.15**2 = 0.756 (see `required_margin`)."""
+
+
+@dataclass(frozen=True)
+class ReanalysisBasis:
+    """Reduced basis for large changes of structural scale factors.
+
+    Attributes
+    ----------
+    sens : the FE sensitivities the basis was built from (nominal modes to ``complete_to_hz``)
+    basis : the M-orthonormal basis of those modes and their derivatives
+    complete_to_hz : every nominal mode below this frequency is in the basis, Hz
+    """
+
+    sens: FESensitivities
+    basis: ReducedBasis
+    complete_to_hz: float
+
+    @property
+    def fields(self) -> tuple[str, ...]:
+        """The scale factors the basis can change."""
+        return self.sens.fields
+
+
+def required_margin(min_stiffness_scale: float) -> float:
+    """Smallest basis margin for a stiffness scale factor ``s <= 1`` on part of K.
+
+    With ``K(s) = K_rest + s K_part`` and both parts positive semi-definite, ``K(s) >= s K(1)``, so
+    by Courant-Fischer every eigenvalue obeys ``lambda_k(s) >= s lambda_k(1)``: only nominal modes
+    below ``f_max / sqrt(s)`` can fall below ``f_max``. Scales above 1 only raise the modes. The
+    margin is ``1 / sqrt(s) - 1`` (0.118 for the thesis's 0.8).
+    """
+    if not 0 < min_stiffness_scale:
+        raise DesignError(f"stiffness scale must be positive, got {min_stiffness_scale}")
+    return max(0.0, 1.0 / np.sqrt(min_stiffness_scale) - 1.0)
+
+
+def reanalysis_basis(
+    model,
+    fields: Sequence[str],
+    margin: float = BASIS_MARGIN,
+    solver: str | None = None,
+    cache_dir=None,
+) -> ReanalysisBasis:
+    """Reduced basis of the nominal modes up to ``(1 + margin) f_max`` and their derivatives.
+
+    Modes that start above ``f_max`` come into the band when the structure softens; a basis of
+    the modes below ``f_max`` alone cannot represent them (measured on the nominal model: at -20 %
+    truss modulus 7 of 563 modes, 258-278 Hz, missed the 0.5 % criterion with ``margin=0``; with
+    0.15 all are within 1.7e-5 of a full re-solve). ``solver`` and ``cache_dir`` as in
+    `structural_solution`; ``model`` is a `tpf_sci.simulation.TPFModel`.
+    """
+    if margin < 0:
+        raise DesignError(f"basis margin must be >= 0, got {margin}")
+    cutoff = (1.0 + margin) * model.constants.f_max_hz
+    constants = dataclasses.replace(model.constants, f_max_hz=cutoff)
+    solution = structural_solution(model.design, constants, model.options.structure, solver,
+                                   cache_dir)  # fmt: skip
+    sens = fe_sensitivities(with_solution(model, solution), fields)
+    return ReanalysisBasis(sens, reduced_basis(sens, solution.modes), cutoff)
+
+
 def reduced_basis(sens: FESensitivities, modes: Modes) -> ReducedBasis:
     """Reduced basis of the nominal modes and their derivatives for every field of ``sens``."""
     m = sens.matrices
@@ -309,18 +383,18 @@ def reduced_basis(sens: FESensitivities, modes: Modes) -> ReducedBasis:
 
 def reduced_modes(
     model,
-    basis: ReducedBasis,
-    sens: FESensitivities,
+    basis: ReanalysisBasis,
     ds: Sequence[float],
     f_max_hz: float | None = None,
 ) -> Modes:
-    """Modes at scale factors ``1 + ds`` from the reduced basis, shapes at the plant's nodes only
-    (a `Modes` whose ``node_ids`` are those nodes), up to ``f_max_hz`` (default the model's)."""
+    """Modes at scale factors ``1 + ds`` (one per ``basis.fields``) from the reduced basis, up to
+    ``f_max_hz`` (default the model's), shapes at the plant's nodes only (a `Modes` whose
+    ``node_ids`` are those nodes)."""
     f_max = model.constants.f_max_hz if f_max_hz is None else f_max_hz
-    rm = basis.solve(ds, lambda_max=(2 * np.pi * f_max) ** 2)
+    rm = basis.basis.solve(ds, lambda_max=(2 * np.pi * f_max) ** 2)
     inputs, outputs = _plant_nodes(model)
     nodes = list(dict.fromkeys([*inputs.values(), *outputs.values()]))
     full = model.solution.modes
     rows = [full.row(n, k) for n in nodes for k in range(6)]
-    shapes = (sens.matrices.T[rows] @ basis.V) @ rm.coefficients
+    shapes = (basis.sens.matrices.T[rows] @ basis.basis.V) @ rm.coefficients
     return Modes(rm.frequencies_hz, rm.omega, shapes, tuple(nodes), rm.n_rigid)

@@ -18,9 +18,10 @@ import numpy as np
 from blocks import FrequencyGrid
 from blocks.performance import trapezoid_weights
 from models.structure.modal import modal_transfer
+from tpf_sci.design import DesignError
 from tpf_sci.integrated import OUTPUTS
 from tpf_sci.layout import CRITICAL_NODES
-from tpf_sci.trades.fe import FESensitivities, reduced_modes
+from tpf_sci.trades.fe import ReanalysisBasis, reduced_modes, required_margin
 
 __all__ = ["ModulusStudy", "modulus_study", "swing_summary"]
 
@@ -42,14 +43,31 @@ class ModulusStudy:
 
 def modulus_study(
     model,
-    basis,
-    sens: FESensitivities,
+    basis: ReanalysisBasis,
     scales: Sequence[float],
     grid: FrequencyGrid,
     coarse_stride: int = 16,
     outputs: Sequence[str] = ("OPD12", "OPD13", "OPD14"),
 ) -> ModulusStudy:
-    """OPD versus truss-modulus scale; ``sens`` must hold ``truss_modulus`` (alone, first)."""
+    """OPD versus truss-modulus scale factor (``model`` a `tpf_sci.simulation.TPFModel`).
+
+    Parameters
+    ----------
+    basis : `reanalysis_basis` of ``("truss_modulus",)``, complete to at least
+        ``f_max / sqrt(min(scales))`` (`required_margin`)
+    scales : truss-modulus scale factors (1 = nominal)
+    grid : the fine frequency grid, Hz
+    coarse_stride : the coarse subgrid takes every ``coarse_stride``-th fine point (and the
+        breakpoints)
+    outputs : OPD outputs evaluated
+
+    Raises
+    ------
+    DesignError
+        The basis is not of the truss modulus alone, or does not reach far enough above f_max
+        for the smallest scale.
+    """
+    _check_basis(basis, model.constants.f_max_hz, min(scales))
     f = grid.f_hz
     half = grid.half()
     coarse = np.unique(
@@ -66,7 +84,7 @@ def modulus_study(
     first = np.zeros(len(scales))
     nodes = model.solution.critical_nodes
     for n, s in enumerate(scales):
-        modes = reduced_modes(model, basis, sens, [s - 1.0])
+        modes = reduced_modes(model, basis, [s - 1.0])
         first[n] = modes.frequencies_hz[modes.n_rigid]
         phi_c = np.vstack([modes.at(nodes[name]) for name in CRITICAL_NODES])
         phi_in = modes.at(nodes["rwa"])
@@ -80,6 +98,18 @@ def modulus_study(
             res["white"][key][n] = np.sqrt(weights[key] @ psd_white[i])
     sizes = {k: int(i.size) for k, i in idx.items()}
     return ModulusStudy(np.asarray(scales, float), tuple(outputs), res, sizes, first)
+
+
+def _check_basis(basis: ReanalysisBasis, f_max_hz: float, min_scale: float) -> None:
+    if basis.fields != ("truss_modulus",):
+        raise DesignError(f"the modulus study needs a truss_modulus basis, got {basis.fields}")
+    needed = required_margin(min_scale)
+    if basis.complete_to_hz < (1.0 + needed) * f_max_hz * (1 - 1e-12):
+        raise DesignError(
+            f"basis complete to {basis.complete_to_hz:.1f} Hz, but at truss-modulus scale "
+            f"{min_scale} modes from up to {(1 + needed) * f_max_hz:.1f} Hz enter the band: build "
+            f"it with reanalysis_basis(..., margin>={needed:.3f})"
+        )
 
 
 def swing_summary(study: ModulusStudy, output: int = 1, degree: int = 3) -> dict:

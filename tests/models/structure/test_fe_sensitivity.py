@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from models.structure import FEError
-from models.structure.sensitivity import matrix_derivatives, modal_sensitivities
+from models.structure.sensitivity import central_difference, matrix_derivatives, modal_sensitivities
 from tests.models.structure._frame import eig, matrices
 
 N_RIGID = 6
@@ -91,3 +91,30 @@ def test_mismatched_lists_are_an_error(nominal):
     K, M, lam, v = nominal
     with pytest.raises(FEError, match="derivatives"):
         modal_sensitivities(K, M, [K, K], [None], lam, v, N_RIGID)
+
+
+def test_central_difference_is_exact_for_quartics():
+    """A modulus (p), a rod's area (p^2) and bending inertia (p^4): exact with a 30 % step."""
+    coeffs = np.array([0.7, -1.3, 2.1, 0.4, -3.0])
+
+    def quartic(p):
+        return np.polyval(coeffs, p) * np.ones(3)
+
+    p0 = 1.7
+    exact = np.polyval(np.polyder(coeffs), p0)
+    d = central_difference(quartic, p0, rel_step=0.3)
+    assert np.allclose(d, exact, rtol=1e-13)
+    quintic = np.polyval(np.polyder(np.r_[1.0, coeffs]), p0)
+    assert (
+        abs(central_difference(lambda p: np.polyval(np.r_[1.0, coeffs], p), p0, 0.3) - quintic)
+        > 1e-3
+    )
+
+
+def test_matrix_derivatives_reject_changing_topology():
+    def build(p):
+        n = 3 if p < 1 else 4
+        return np.eye(n) * p, np.eye(n)
+
+    with pytest.raises(FEError, match="topology"):
+        matrix_derivatives(build, 1.0)

@@ -1,0 +1,102 @@
+"""Reduced-basis re-analysis of large truss-modulus changes against full FE re-solves, on the
+reduced-size TPF model (issue 8 acceptance: frequencies within 0.5 %, RMS within 1 % at
++-20 %)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from blocks.freqgrid import frequency_grid
+from blocks.performance import analyze
+from tpf_sci.design import ConstantsVector, DesignError, DesignVector
+from tpf_sci.simulation import build_model
+from tpf_sci.trades import (
+    modulus_study,
+    reanalysis_basis,
+    reanalyze,
+    reduced_modes,
+    required_margin,
+    scaled,
+    structural_solution,
+    with_solution,
+)
+from tpf_sci.trades.fe import plant_and_acs
+
+VARIANT = "CL_ISO_ACS_SN_OC"
+DESIGN = DesignVector(n_bays=8, element_radius=0.01016, frame_width=1.0, frame_height=1.0)
+CONSTANTS = ConstantsVector(mesh_res=1, f_max_hz=20.0)
+
+
+@pytest.fixture(scope="module")
+def model(tmp_path_factory):
+    """The reduced-size model with dense (exact) modes."""
+    m = build_model(DESIGN, CONSTANTS, cache_dir=tmp_path_factory.mktemp("fe"))
+    return with_solution(m, structural_solution(DESIGN, CONSTANTS, m.options.structure, "dense"))
+
+
+@pytest.fixture(scope="module")
+def basis(model):
+    return reanalysis_basis(model, ["truss_modulus"], solver="dense")
+
+
+def _full(model, ds):
+    d, c = scaled(DESIGN, CONSTANTS, "truss_modulus", 1 + ds)
+    return structural_solution(d, c, model.options.structure, "dense").modes
+
+
+@pytest.mark.parametrize("ds", [-0.2, 0.2])
+def test_frequencies_match_full_resolve(model, basis, ds):
+    """Every mode of the full re-solve below f_max is found, within 0.5 % (measured ~1e-5)."""
+    reduced, full = reduced_modes(model, basis, [ds]), _full(model, ds)
+    assert reduced.n_modes == full.n_modes
+    flex = slice(full.n_rigid, None)
+    assert np.max(np.abs(reduced.frequencies_hz[flex] / full.frequencies_hz[flex] - 1)) < 5e-3
+
+
+def test_basis_without_margin_misses_modes_entering_the_band(model):
+    """With modes only to f_max, a mode that starts above f_max is missing at -20 %: the reason
+    for the margin (this model has one, as the nominal model had seven)."""
+    bare = reanalysis_basis(model, ["truss_modulus"], margin=0.0, solver="dense")
+    assert reduced_modes(model, bare, [-0.2]).n_modes < _full(model, -0.2).n_modes
+
+
+def test_modes_enter_only_from_below_the_margin_bound(model):
+    """lambda_k(s) >= s lambda_k(1): no nominal mode above f_max / sqrt(s) falls below f_max."""
+    s = 0.8
+    cutoff = (1 + required_margin(s)) * CONSTANTS.f_max_hz
+    d, c = scaled(DESIGN, CONSTANTS.replace(f_max_hz=1.5 * cutoff), "truss_modulus", 1.0)
+    nominal = structural_solution(d, c, model.options.structure, "dense").modes.frequencies_hz
+    d, c = scaled(DESIGN, CONSTANTS.replace(f_max_hz=1.5 * cutoff), "truss_modulus", s)
+    soft = structural_solution(d, c, model.options.structure, "dense").modes.frequencies_hz
+    k = np.arange(6, min(nominal.size, soft.size))
+    assert np.all(soft[k] >= np.sqrt(s) * nominal[k] * (1 - 1e-9))
+    assert np.all(soft[k] <= nominal[k] * (1 + 1e-9))
+
+
+@pytest.mark.parametrize("ds", [-0.2, 0.2])
+def test_rms_matches_full_reanalysis(model, basis, ds):
+    grid = frequency_grid(model.variant(VARIANT), points_per_bandwidth=0.5, f_max=60.0)
+    modes = reduced_modes(model, basis, [ds])
+    d, c = scaled(DESIGN, CONSTANTS, "truss_modulus", 1 + ds)
+    inertia = structural_solution(d, c, model.options.structure, "dense").inertia
+    plant, acs = plant_and_acs(model, modes, np.diag(inertia))
+    diagram = model.variant(VARIANT).copy()
+    diagram.replace(plant)
+    diagram.replace(acs)
+    red = analyze(diagram, grid, modal=False, check_stability=False)
+    ref = reanalyze(model, VARIANT, "truss_modulus", 1 + ds, grid, solver="dense")
+    assert np.max(np.abs(red.rms / ref.rms - 1)) < 1e-2
+
+
+def test_modulus_study_rejects_a_short_basis(model):
+    bare = reanalysis_basis(model, ["truss_modulus"], margin=0.05, solver="dense")
+    grid = frequency_grid(model.variant("OL"), points_per_bandwidth=0.5, f_max=20.0)
+    with pytest.raises(DesignError, match=r"margin>=0\.118"):
+        modulus_study(model, bare, [0.8, 1.0], grid)
+    assert modulus_study(model, bare, [0.95, 1.2], grid).rms["rwa"]["fine"].shape == (2, 3)
+
+
+def test_bad_margin_is_named(model):
+    with pytest.raises(DesignError, match="margin"):
+        reanalysis_basis(model, ["truss_modulus"], margin=-0.1)
