@@ -6,9 +6,15 @@ modes (models.structure.modal). Each input port carries the 6 loads of one node
 (``x y z rx ry rz``, m and rad); a port may instead take a subset of DOF, given as
 ``(node id, "123")``. Rigid-body modes (w = 0) are kept: their response is ``1 / (-w^2)``.
 
-State space (the canonical python-control model, states ``q`` then ``q'``)::
+State space (the python-control model), states ``s q`` then ``q'`` with ``s_k = w_k`` for a
+flexible mode and 1 for a rigid one::
 
-    A = [[0, I], [-diag(w^2), -diag(2 zeta w)]],  B = [[0], [Phi_in^T]],  C = [Phi_out, 0],  D = 0
+    A = [[0, diag(s)], [-diag(w^2 / s), -diag(2 zeta w)]],  B = [[0], [Phi_in^T]],
+    C = [Phi_out diag(1 / s), 0],  D = 0
+
+The scaling makes each mode's 2x2 block ``[[0, w], [-w, -2 zeta w]]``, of norm ~w instead of
+w^2: python-control's response of a beam plant to 3 kHz then agrees with the modal sum to
+2.5e-15 (5.8e-12 with states ``q, q'``), and to 1e-11 on a TPF closed loop (5e-10).
 
 The fast path ``response`` is ``sum_k phi_out_k phi_in_k^T / (w_k^2 - w^2 + 2 j zeta_k w_k w)``:
 O(modes) per frequency and input-output pair. The block implements the modal protocol of
@@ -124,14 +130,15 @@ class ModalPlant(Block):
 
     def _realization(self) -> tuple[np.ndarray, ...]:
         n = self.omega.size
+        scale = np.where(self.omega > 0, self.omega, 1.0)
         A = np.block(
             [
-                [np.zeros((n, n)), np.eye(n)],
-                [-np.diag(self.omega**2), -np.diag(2 * self.zeta * self.omega)],
+                [np.zeros((n, n)), np.diag(scale)],
+                [-np.diag(self.omega**2 / scale), -np.diag(2 * self.zeta * self.omega)],
             ]
         )
         B = np.vstack([np.zeros((n, self.n_inputs)), self.phi_in.T])
-        C = np.hstack([self.phi_out, np.zeros((self.n_outputs, n))])
+        C = np.hstack([self.phi_out / scale, np.zeros((self.n_outputs, n))])
         return A, B, C, np.zeros((self.n_outputs, self.n_inputs))
 
     def _rebuild(self, params: dict[str, float]) -> Block:

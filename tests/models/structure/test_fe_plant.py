@@ -44,7 +44,8 @@ def test_response_equals_control_frequency_response(plant):
     # zero by symmetry are roundoff in both and are compared on that scale)
     mag = np.abs(ref_arr)
     scale = np.sqrt(mag.max(axis=2, keepdims=True) * mag.max(axis=1, keepdims=True))
-    assert np.max(np.abs(ours - ref_arr) / scale) < 1e-10
+    # measured 2.5e-15 with the scaled states (w q, q'), 5.8e-12 with (q, q')
+    assert np.max(np.abs(ours - ref_arr) / scale) < 1e-13
 
 
 def test_mode_contributions_sum_to_response(plant):
