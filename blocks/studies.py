@@ -13,6 +13,12 @@ refused (`StudyMismatchError`), never mixed. Every chunk file carries the key, i
 and a SHA-256 of its arrays; a file that fails any check (truncated, corrupted, foreign) is
 reported, deleted and recomputed, never used. Files are read with ``allow_pickle=False``.
 
+One process at a time uses a store: `run_study` holds an exclusive ``flock`` on ``study.lock`` in
+the directory while it runs (released by the operating system if the process dies, so a crash
+leaves no stale lock), and a second process on the same directory gets a `StoreError` at once
+instead of computing the same chunks twice. Where ``fcntl`` is unavailable (Windows) the lock is
+not taken.
+
 `fingerprint` hashes plain data (numbers, strings, arrays, mappings, sequences, dataclasses);
 objects it cannot hash need an explicit ``shared_fingerprint``.
 """
@@ -27,7 +33,8 @@ import logging
 import math
 import os
 import tempfile
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
@@ -57,6 +64,7 @@ __all__ = [
 
 STORE_FORMAT = 1
 MANIFEST = "manifest.json"
+LOCK = "study.lock"
 _CHECKSUM = "__sha256__"
 _META = "__meta__"
 _log = logging.getLogger(__name__)
@@ -327,19 +335,53 @@ def run_study(
     store = (
         _Store(Path(store_dir), key, len(pts), chunk_size, _qualname(func)) if store_dir else None
     )
-    results = store.load(len(tasks)) if store else {}
-    loaded = tuple(sorted(results))
-    missing = [t for t in tasks if t.chunk not in results]
-    with progress_bar(len(pts), progress, f"study {key[:8]} [{backend.name}]") as bar:
-        bar.update(sum(len(tasks[c].points) for c in loaded))
-        for task, res in backend.map_chunks(func, shared, missing):
-            if store:
-                store.write(task.chunk, res)
-            results[task.chunk] = res
-            bar.update(len(task.points))
+    with _exclusive(Path(store_dir)) if store else _nothing():
+        results = store.load(len(tasks)) if store else {}
+        loaded = tuple(sorted(results))
+        missing = [t for t in tasks if t.chunk not in results]
+        with progress_bar(len(pts), progress, f"study {key[:8]} [{backend.name}]") as bar:
+            bar.update(sum(len(tasks[c].points) for c in loaded))
+            for task, res in backend.map_chunks(func, shared, missing):
+                if store:
+                    store.write(task.chunk, res)
+                results[task.chunk] = res
+                bar.update(len(task.points))
     outputs = _assemble([results[t.chunk] for t in tasks])
     computed = tuple(sorted(t.chunk for t in missing))
     return StudyResult(outputs, key, computed, loaded, len(pts))
+
+
+@contextmanager
+def _nothing() -> Iterator[None]:
+    yield
+
+
+@contextmanager
+def _exclusive(root: Path) -> Iterator[None]:
+    """Hold the store's lock file for the duration (see the module notes)."""
+    try:
+        import fcntl
+    except ImportError:  # Windows: no advisory locks; the store works unguarded
+        yield
+        return
+    with open(root / LOCK, "a+") as fh:
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            fh.seek(0)
+            holder = fh.read().strip() or "unknown"
+            raise StoreError(
+                f"{root} is in use by another study run (pid {holder}); wait for it or use "
+                "another directory"
+            ) from None
+        fh.seek(0)
+        fh.truncate()
+        fh.write(str(os.getpid()))
+        fh.flush()
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
 
 
 def _check_points(points: Any) -> list:

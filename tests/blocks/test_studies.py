@@ -10,6 +10,7 @@ import pytest
 
 from blocks.execution import ExecutionError, SerialBackend
 from blocks.studies import (
+    LOCK,
     MANIFEST,
     StoreError,
     StudyMismatchError,
@@ -218,3 +219,26 @@ def test_progress_bar_counts_every_point(points, capsys):
     assert "33/33" in err and "[serial]" in err
     run_study(counted, points, 2.0, chunk_size=CHUNK, seed=SEED, progress=False)
     assert capsys.readouterr().err == ""
+
+
+def test_a_store_in_use_by_another_process_is_refused(points, tmp_path):
+    """A second process on the same store gets a clear error; the lock goes with the process."""
+    import subprocess
+    import sys
+
+    run_study(counted, points, 2.0, store_dir=tmp_path, chunk_size=CHUNK, seed=SEED)
+    holder = subprocess.Popen(
+        [sys.executable, "-c", "import fcntl, os, sys\n"
+         f"fh = open({str(tmp_path / LOCK)!r}, 'a+')\n"
+         "fcntl.flock(fh, fcntl.LOCK_EX)\nfh.truncate(0)\nfh.write(str(os.getpid()))\n"
+         "fh.flush()\nprint('locked', flush=True)\nsys.stdin.read()"],
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        with pytest.raises(StoreError, match=rf"in use by another study run \(pid {holder.pid}\)"):
+            run_study(counted, points, 2.0, store_dir=tmp_path, chunk_size=CHUNK, seed=SEED)
+    finally:
+        holder.communicate("")
+    again = run_study(counted, points, 2.0, store_dir=tmp_path, chunk_size=CHUNK, seed=SEED)
+    assert again.computed_chunks == ()
