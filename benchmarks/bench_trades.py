@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from tpf_sci.design import ConstantsVector, DesignVector
+from tpf_sci.presets import small_model
 from tpf_sci.simulation import build_model, run_simulation
 from tpf_sci.trades import TradeEvaluator, reanalysis_basis, reduced_modes, scaled
 from tpf_sci.trades.fe import structural_solution
@@ -39,8 +40,7 @@ def main() -> None:
     ap.add_argument("--ppb", type=float, default=4.0, help="fine-grid points per bandwidth")
     args = ap.parse_args()
     if args.small:
-        d = DesignVector(n_bays=8, element_radius=0.01016, frame_width=1.0, frame_height=1.0)
-        c = ConstantsVector(mesh_res=1, f_max_hz=20.0)
+        d, c = small_model()
     else:
         d, c = DesignVector(), ConstantsVector()
     model = build_model(d, c)

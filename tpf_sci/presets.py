@@ -8,13 +8,18 @@ mode exists so the tests can execute every notebook in seconds and keep them fro
 numbers are NOT the model's results (the band above 30 Hz, which carries much of the variance,
 is missing and the RMS error estimates grow to tens of percent). Unset (or ``0``) gives the
 nominal thesis setup.
+
+`small_model` is the reduced-size spacecraft of the trade tests, the trades notebook's fast mode
+and ``bench_trades.py --small``: 8 bays with the nominal rods and frames, the coarsest mirror
+mesh (``mesh_res`` 1) and modes to 20 Hz (54 modes; the FE solve and the dense exact solve take
+well under a second), so that finite differences of full re-analyses are affordable.
 """
 
 from __future__ import annotations
 
 import os
 
-from tpf_sci.design import ConstantsVector
+from tpf_sci.design import ConstantsVector, DesignVector
 from tpf_sci.simulation import SimulationOptions
 
 __all__ = [
@@ -24,6 +29,7 @@ __all__ = [
     "fast_mode",
     "notebook_constants",
     "notebook_options",
+    "small_model",
 ]
 
 #: Environment variable switching the notebooks to fast mode.
@@ -68,3 +74,9 @@ def notebook_options(**changes: object) -> SimulationOptions:
     if fast_mode():
         changes.setdefault("points_per_bandwidth", FAST_POINTS_PER_BANDWIDTH)
     return SimulationOptions(**changes)
+
+
+def small_model() -> tuple[DesignVector, ConstantsVector]:
+    """Design and constants of the reduced-size spacecraft (see the module notes)."""
+    design = DesignVector(n_bays=8, element_radius=0.01016, frame_width=1.0, frame_height=1.0)
+    return design, ConstantsVector(mesh_res=1, f_max_hz=20.0)

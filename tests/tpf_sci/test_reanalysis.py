@@ -9,7 +9,8 @@ import pytest
 
 from blocks.freqgrid import frequency_grid
 from blocks.performance import analyze
-from tpf_sci.design import ConstantsVector, DesignError, DesignVector
+from tpf_sci.design import DesignError
+from tpf_sci.presets import small_model
 from tpf_sci.simulation import build_model
 from tpf_sci.trades import (
     modulus_study,
@@ -24,8 +25,7 @@ from tpf_sci.trades import (
 from tpf_sci.trades.fe import plant_and_acs
 
 VARIANT = "CL_ISO_ACS_SN_OC"
-DESIGN = DesignVector(n_bays=8, element_radius=0.01016, frame_width=1.0, frame_height=1.0)
-CONSTANTS = ConstantsVector(mesh_res=1, f_max_hz=20.0)
+DESIGN, CONSTANTS = small_model()
 
 
 @pytest.fixture(scope="module")

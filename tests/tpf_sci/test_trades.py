@@ -11,7 +11,8 @@ import pytest
 
 from blocks.freqgrid import frequency_grid
 from blocks.performance import analyze
-from tpf_sci.design import ConstantsVector, DesignError, DesignVector
+from tpf_sci.design import DesignError
+from tpf_sci.presets import small_model
 from tpf_sci.simulation import build_model
 from tpf_sci.trades import (
     BlockSweep,
@@ -28,8 +29,7 @@ from tpf_sci.trades import (
 )
 
 VARIANT = "CL_ISO_ACS_SN_OC"
-DESIGN = DesignVector(n_bays=8, element_radius=0.01016, frame_width=1.0, frame_height=1.0)
-CONSTANTS = ConstantsVector(mesh_res=1, f_max_hz=20.0)
+DESIGN, CONSTANTS = small_model()
 
 
 @pytest.fixture(scope="module")
@@ -162,7 +162,7 @@ def test_taper_keeps_truss_mass():
     from tpf_sci.spacecraft import build_spacecraft
     from tpf_sci.trades import taper_design
 
-    base = DesignVector(n_bays=8, element_radius=0.01016, frame_width=1.0, frame_height=1.0)
+    base = DESIGN
     tapered = taper_design(0.4, base, CONSTANTS)
     m0 = build_spacecraft(base, CONSTANTS).component_masses["truss"]
     m1 = build_spacecraft(tapered, CONSTANTS).component_masses["truss"]
