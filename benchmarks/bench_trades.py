@@ -91,7 +91,7 @@ def main() -> None:
 def modulus(model, n: int, ppb: float, out: str | None) -> None:
     """The chapter-8 study on the reduced basis, with its grid-convergence summary."""
     from blocks.freqgrid import frequency_grid
-    from tpf_sci.trades import modulus_study, swing_summary
+    from tpf_sci.trades import kink_attribution, modulus_study, swing_summary
 
     t = time.perf_counter()
     basis = reanalysis_basis(model, ["truss_modulus"])
@@ -104,6 +104,14 @@ def modulus(model, n: int, ppb: float, out: str | None) -> None:
     print(f"{n} points: {time.perf_counter() - t:.0f} s, grids {study.grid_sizes}")
     if out:
         save_study(study, out)
+    ka = kink_attribution(study, model.full.block("rwa").spectrum.breakpoints)
+    print(
+        f"OPD13 rwa fine: {ka.scales.size} local extrema, {ka.n_explained} within one step of "
+        f"a band-edge crossing by a mode with >= 1% of the variance (chance {ka.coverage:.1%})"
+    )
+    for scale, crossing in zip(ka.scales, ka.crossings, strict=True):
+        print(f"  scale {scale:.4f}: " + ("none" if crossing is None else
+              "mode {:.3f} Hz crosses edge {:.3f} Hz, share {:.1%}".format(*crossing)))  # fmt: skip
     for (dist, key), v in swing_summary(study).items():
         print(f"OPD13 {dist:5} {key:6}: swing {v['swing']:.3%}, extrema {v['extrema']}, "
               f"vs fine {v['vs_fine']:.3%}")  # fmt: skip

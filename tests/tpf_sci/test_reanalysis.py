@@ -13,6 +13,8 @@ from tpf_sci.design import DesignError
 from tpf_sci.presets import small_model
 from tpf_sci.simulation import build_model
 from tpf_sci.trades import (
+    ModulusStudy,
+    kink_attribution,
     modulus_study,
     reanalysis_basis,
     reanalyze,
@@ -100,3 +102,40 @@ def test_modulus_study_rejects_a_short_basis(model):
 def test_bad_margin_is_named(model):
     with pytest.raises(DesignError, match="margin"):
         reanalysis_basis(model, ["truss_modulus"], margin=-0.1)
+
+
+def test_kink_at_a_mode_leaving_the_band_is_attributed(model, basis):
+    """Between scales 0.841 and 0.842 the 19.9997 Hz mode leaves the 20 Hz band (modal model
+    and RWA band limit): OPD13 drops there, and the drop is attributed to that edge."""
+    grid = frequency_grid(model.variant("OL"), points_per_bandwidth=4.0, f_min=0.05,
+                          f_max=CONSTANTS.f_max_hz * 1.0001)  # fmt: skip
+    study = modulus_study(model, basis, np.linspace(0.835, 0.85, 16), grid)
+    np.testing.assert_allclose(np.nansum(study.mode_share, axis=1), 1.0, rtol=1e-12)
+    assert np.all(study.mode_hz[:, 0] == study.first_hz)
+    ka = kink_attribution(study, model.full.block("rwa").spectrum.breakpoints)
+    attributed = [c for c in ka.crossings if c is not None]
+    assert attributed and all(edge == CONSTANTS.f_max_hz for _, edge, _ in attributed)
+    assert 0 < ka.coverage < 0.5
+
+
+def _synthetic(y, mode_hz, share):
+    n = len(y)
+    rms = {"rwa": {"fine": np.column_stack([y, y, y])}}
+    return ModulusStudy(np.linspace(0.9, 1.1, n), ("OPD12", "OPD13", "OPD14"), rms, {},
+                        mode_hz[:, 0], mode_hz, share)  # fmt: skip
+
+
+def test_kink_attribution_on_a_constructed_curve():
+    """Extrema at points 5 (a mode crosses 5 Hz between points 4 and 5), 6 and 8 (no crossing
+    next to them)."""
+    y = np.array([0, 1, 2, 3, 4, 5, 4.5, 4.8, 5.2, 5.0, 4.9])
+    mode_hz = np.column_stack([4.56 + 0.09 * np.arange(11), np.full(11, 9.0)])
+    share = np.dstack([np.column_stack([np.full(11, 0.6), np.full(11, 0.4)])] * 3)
+    ka = kink_attribution(_synthetic(y, mode_hz, share), [5.0, 20.0])
+    np.testing.assert_array_equal(ka.scales, np.linspace(0.9, 1.1, 11)[[5, 6, 8]])
+    assert ka.crossings[0] == (pytest.approx(4.92), 5.0, 0.6)
+    assert ka.crossings[1] is None and ka.crossings[2] is None
+    assert ka.n_explained == 1
+    assert ka.coverage == pytest.approx(2 / 9)
+    weak = kink_attribution(_synthetic(y, mode_hz, share * 0.01), [5.0, 20.0])
+    assert weak.n_explained == 0

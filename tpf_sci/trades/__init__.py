@@ -35,7 +35,13 @@ from tpf_sci.trades.fe import (
     structural_solution,
     with_solution,
 )
-from tpf_sci.trades.modulus import ModulusStudy, modulus_study, swing_summary
+from tpf_sci.trades.modulus import (
+    KinkAttribution,
+    ModulusStudy,
+    kink_attribution,
+    modulus_study,
+    swing_summary,
+)
 from tpf_sci.trades.regeneration import (
     RegenerationSweep,
     add_sweep_parser,
@@ -46,10 +52,10 @@ from tpf_sci.trades.regeneration import (
 
 __all__ = [
     "BASIS_MARGIN", "BLOCK_FIELDS", "BlockSweep", "ContourPath", "FESensitivities", "IsoGrid",
-    "ModulusStudy", "ReanalysisBasis", "RegenerationSweep", "SweepPoint", "SweepResult",
-    "TradeEvaluator", "add_sweep_parser", "block_sweep", "design_sweep", "fe_rms_gradient",
-    "fe_sensitivities", "follow_contour", "isoperformance_grid", "modulus_study",
-    "reanalysis_basis", "reanalyze", "reduced_basis", "reduced_modes", "required_margin",
-    "requirement", "scaled", "structural_solution", "swing_summary", "taper_design", "taper_sweep",
-    "with_solution",
+    "KinkAttribution", "ModulusStudy", "ReanalysisBasis", "RegenerationSweep", "SweepPoint",
+    "SweepResult", "TradeEvaluator", "add_sweep_parser", "block_sweep", "design_sweep",
+    "fe_rms_gradient", "fe_sensitivities", "follow_contour", "isoperformance_grid",
+    "kink_attribution", "modulus_study", "reanalysis_basis", "reanalyze", "reduced_basis",
+    "reduced_modes", "required_margin", "requirement", "scaled", "structural_solution",
+    "swing_summary", "taper_design", "taper_sweep", "with_solution",
 ]  # fmt: skip

@@ -23,15 +23,26 @@ from tpf_sci.integrated import OUTPUTS
 from tpf_sci.layout import CRITICAL_NODES
 from tpf_sci.trades.fe import ReanalysisBasis, reduced_modes, required_margin
 
-__all__ = ["ModulusStudy", "modulus_study", "swing_summary"]
+__all__ = ["KinkAttribution", "ModulusStudy", "kink_attribution", "modulus_study", "swing_summary"]
 
 
 @dataclass(frozen=True)
 class ModulusStudy:
     """RMS of the OPD outputs versus truss-modulus scale, on three nested grids (SI, m).
 
-    ``rms[disturbance][grid]`` is ``(n_scales, 3)`` for disturbance in ``("rwa", "white")`` and
-    grid in ``("fine", "half", "coarse")``; ``first_hz`` the first flexible mode per scale.
+    Attributes
+    ----------
+    scales : (n_scales,) truss-modulus scale factors
+    outputs : the OPD outputs
+    rms : ``rms[disturbance][grid]`` is ``(n_scales, n_outputs)``, m, for disturbance in
+        ``("rwa", "white")`` and grid in ``("fine", "half", "coarse")``
+    grid_sizes : points of each grid
+    first_hz : (n_scales,) first flexible mode, Hz
+    mode_hz : (n_scales, n_max) flexible-mode frequencies below f_max, Hz (NaN-padded: fewer
+        modes are below f_max at higher scales)
+    mode_share : (n_scales, n_max, n_outputs) each mode's share of the output's RWA variance,
+        isolated-mode estimate ``|c_k|^2 phi_k^T S(f_k) phi_k / (8 zeta w_k^3)`` normalised per
+        scale (NaN-padded)
     """
 
     scales: np.ndarray
@@ -39,6 +50,8 @@ class ModulusStudy:
     rms: dict
     grid_sizes: dict
     first_hz: np.ndarray
+    mode_hz: np.ndarray
+    mode_share: np.ndarray
 
 
 def modulus_study(
@@ -82,12 +95,16 @@ def modulus_study(
     zeta = model.constants.modal_damping
     res = {d: {k: np.zeros((len(scales), len(rows))) for k in idx} for d in ("rwa", "white")}
     first = np.zeros(len(scales))
+    mode_hz, mode_share = [], []
     nodes = model.solution.critical_nodes
+    spectrum = model.full.block("rwa").spectrum
     for n, s in enumerate(scales):
         modes = reduced_modes(model, basis, [s - 1.0])
         first[n] = modes.frequencies_hz[modes.n_rigid]
         phi_c = np.vstack([modes.at(nodes[name]) for name in CRITICAL_NODES])
         phi_in = modes.at(nodes["rwa"])
+        mode_hz.append(modes.frequencies_hz[modes.n_rigid :])
+        mode_share.append(_isolated_shares(modes, C @ phi_c, phi_in, spectrum, zeta))
         g = modal_transfer(modes.omega, np.full(modes.n_modes, zeta), f)
         pair = ((C @ phi_c)[:, None, :] * phi_in[None, :, :]).reshape(-1, modes.n_modes).T
         T = (g.real @ pair + 1j * (g.imag @ pair)).reshape(f.size, len(rows), 6)
@@ -97,7 +114,95 @@ def modulus_study(
             res["rwa"][key][n] = np.sqrt(weights[key] @ psd_rwa[i])
             res["white"][key][n] = np.sqrt(weights[key] @ psd_white[i])
     sizes = {k: int(i.size) for k, i in idx.items()}
-    return ModulusStudy(np.asarray(scales, float), tuple(outputs), res, sizes, first)
+    return ModulusStudy(np.asarray(scales, float), tuple(outputs), res, sizes, first,
+                        _padded(mode_hz), _padded(mode_share))  # fmt: skip
+
+
+def _isolated_shares(modes, c_phi: np.ndarray, phi_in: np.ndarray, spectrum, zeta: float):
+    """(n_flexible, n_outputs) isolated-mode share of each output's RWA variance."""
+    flex = slice(modes.n_rigid, None)
+    b = phi_in[:, flex]
+    drive = np.einsum("ik,kij,jk->k", b, spectrum(modes.frequencies_hz[flex]), b).real
+    var = c_phi[:, flex].T ** 2 * (drive / (8 * zeta * modes.omega[flex] ** 3))[:, None]
+    total = var.sum(axis=0)
+    return np.divide(var, total, out=np.zeros_like(var), where=total > 0)
+
+
+def _padded(rows: list[np.ndarray]) -> np.ndarray:
+    out = np.full((len(rows), max(r.shape[0] for r in rows), *rows[0].shape[1:]), np.nan)
+    for i, r in enumerate(rows):
+        out[i, : r.shape[0]] = r
+    return out
+
+
+@dataclass(frozen=True)
+class KinkAttribution:
+    """Local extrema of a modulus-study curve and the band-edge crossings next to them.
+
+    Attributes
+    ----------
+    scales : (n_extrema,) where the curve has a local extremum
+    crossings : per extremum, the ``(mode Hz, edge Hz, share)`` of the largest-share mode that
+        crosses a disturbance band edge within ``window`` steps, or None (mode Hz: the lower of
+        its two frequencies; a mode leaving the modal model at f_max crosses that edge)
+    coverage : fraction of all interior points within ``window`` steps of such a crossing (what
+        a randomly placed extremum would match)
+    """
+
+    scales: np.ndarray
+    crossings: tuple[tuple[float, float, float] | None, ...]
+    coverage: float
+
+    @property
+    def n_explained(self) -> int:
+        """Extrema with a crossing next to them."""
+        return sum(c is not None for c in self.crossings)
+
+
+def kink_attribution(
+    study: ModulusStudy,
+    edges: Sequence[float],
+    output: int = 1,
+    disturbance: str = "rwa",
+    min_share: float = 0.01,
+    window: int = 1,
+) -> KinkAttribution:
+    """Match the local extrema of the fine-grid curve with modes crossing band edges.
+
+    A mode carrying at least ``min_share`` of the output's variance whose frequency crosses one
+    of ``edges`` (Hz; the wheel-harmonic band edges, `models.disturbances.band_edges`) between
+    two neighbouring scales changes the slope of RMS versus scale abruptly: the spectrum it sits
+    in jumps. An extremum within ``window`` scale steps of such a crossing is attributed to it.
+    """
+    y = study.rms[disturbance]["fine"][:, output]
+    dy = np.sign(np.diff(y))
+    extrema = np.flatnonzero(dy[1:] != dy[:-1]) + 1
+    edges = np.sort(np.asarray(edges, float))
+    # a padded (NaN) entry is a mode above f_max: leaving the band crosses the last edge
+    hz, share = np.nan_to_num(study.mode_hz, nan=np.inf), study.mode_share[:, :, output]
+    lo, hi = np.minimum(hz[:-1], hz[1:]), np.maximum(hz[:-1], hz[1:])
+    crossed = np.searchsorted(edges, hi) > np.searchsorted(edges, lo)
+    strength = np.where(crossed, np.fmax(share[:-1], share[1:]), 0.0)
+    strength = np.nan_to_num(strength)
+    best = np.argmax(strength, axis=1)
+    best_share = strength[np.arange(best.size), best]
+    near = np.zeros(y.size, bool)
+    found = []
+    for i in np.flatnonzero(best_share >= min_share):
+        near[max(i - window + 1, 0) : i + window + 1] = True
+    for e in extrema:
+        steps = np.arange(max(e - window, 0), min(e + window, best.size))
+        steps = steps[best_share[steps] >= min_share]
+        if steps.size == 0:
+            found.append(None)
+            continue
+        i = steps[np.argmax(best_share[steps])]
+        k = best[i]
+        f_mode = min(hz[i, k], hz[i + 1, k])
+        edge = edges[np.argmin(np.abs(edges - f_mode))]
+        found.append((float(f_mode), float(edge), float(best_share[i])))
+    coverage = float(near[1:-1].mean()) if y.size > 2 else 0.0
+    return KinkAttribution(study.scales[extrema], tuple(found), coverage)
 
 
 def _check_basis(basis: ReanalysisBasis, f_max_hz: float, min_scale: float) -> None:
