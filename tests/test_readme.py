@@ -21,3 +21,14 @@ def test_readme_documents_the_two_commands_first():
     first_code = re.search(r"```sh\n(.*?)```", text, re.S).group(1)
     assert first_code.splitlines()[0].startswith("make run")
     assert first_code.splitlines()[1].startswith("make test")
+
+
+def test_readme_trades_example_runs():
+    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), re.S)
+    (code,) = [b for b in blocks if "reanalysis_basis" in b]
+    namespace: dict = {}
+    exec(compile(code, str(README), "exec"), namespace)
+    assert namespace["iso"].d_rms.shape == (8, 15)
+    assert namespace["grad"].d_rms.shape == (15, 2)
+    nominal = namespace["model"].solution.modes.frequencies_hz
+    assert namespace["softer"].frequencies_hz[6] < nominal[6]
