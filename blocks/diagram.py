@@ -217,6 +217,20 @@ class Diagram:
         """All port-to-port connections."""
         return [d["connection"] for _, _, d in self.graph.edges(data=True)]
 
+    def input_drivers(self, name: str) -> list[tuple[str, int] | None]:
+        """For each input signal of block ``name``, the ``(block, output index)`` driving it
+        (None where it is undriven, grounded or an exported input)."""
+        block = self.block(name)
+        rows: list[tuple[str, int] | None] = [None] * block.n_inputs
+        for c in self.connections:
+            if c.dst_block != name:
+                continue
+            off_in = block.input_offset(c.dst_port)
+            off_out = self.block(c.src_block).output_offset(c.src_port)
+            for i, j in c.pairs:
+                rows[off_in + j] = (c.src_block, off_out + i)
+        return rows
+
     @property
     def exported_inputs(self) -> list[Export]:
         """External inputs, in order."""

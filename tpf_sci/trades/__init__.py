@@ -1,6 +1,6 @@
 """Design trades of the TPF SCI model (thesis 7.2 and 8.2).
 
-* `blocksweep` / `block_trades`: block-parameter sweeps reusing cached block responses, with
+* `block_trades` (on `blocks.sweep`): block-parameter sweeps reusing cached block responses, with
   analytic gradients; isoperformance grids and contour following.
 * `fe`: FE eigen-sensitivities, analytic d(RMS)/d(structural parameter), reduced-basis and
   full re-analysis.
@@ -8,6 +8,7 @@
 * `regeneration`: DesignVector sweeps that rebuild the model (taper), the ``sweep`` command.
 """
 
+from blocks.sweep import BlockSweep, SweepPoint
 from tpf_sci.trades.block_trades import (
     BLOCK_FIELDS,
     ContourPath,
@@ -19,7 +20,6 @@ from tpf_sci.trades.block_trades import (
     isoperformance_grid,
     requirement,
 )
-from tpf_sci.trades.blocksweep import BlockSweep, SweepPoint
 from tpf_sci.trades.fe import (
     BASIS_MARGIN,
     FESensitivities,

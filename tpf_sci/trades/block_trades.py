@@ -16,8 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from blocks import FrequencyGrid
+from blocks.sweep import BlockSweep
 from tpf_sci.design import DesignError
-from tpf_sci.trades.blocksweep import BlockSweep
 
 __all__ = [
     "BLOCK_FIELDS",

@@ -118,7 +118,7 @@ class BlockSweep:
                 raise PerformanceError(f"swept block {name!r} has an exported input")
             self._u_off[name] = slice(len(u_rows), len(u_rows) + block.n_inputs)
             self._v_off[name] = slice(nv, nv + block.n_outputs)
-            u_rows += _input_sources(diagram, block)
+            u_rows += diagram.input_drivers(name)
             nv += block.n_outputs
         stoch = [c for g in self.groups for c in g.columns]
         inj = [
@@ -242,19 +242,6 @@ def _group(group, blocks: Mapping[str, Block]):
 def _diag_quad(X: np.ndarray, S: np.ndarray, Y: np.ndarray) -> np.ndarray:
     """``Re diag(X S Y^H)`` per frequency, ``(nf, ny)``."""
     return np.sum((X @ S) * np.conj(Y), axis=2).real
-
-
-def _input_sources(diagram: Diagram, block: Block) -> list[tuple[str, int] | None]:
-    """For each input signal of ``block``, the ``(block, output index)`` that drives it."""
-    rows: list[tuple[str, int] | None] = [None] * block.n_inputs
-    for c in diagram.connections:
-        if c.dst_block != block.name:
-            continue
-        off_in = block.input_offset(c.dst_port)
-        off_out = diagram.block(c.src_block).output_offset(c.src_port)
-        for i, j in c.pairs:
-            rows[off_in + j] = (c.src_block, off_out + i)
-    return rows
 
 
 def _parse(diagram: Diagram, ref: str) -> tuple[str, str]:
