@@ -1,4 +1,5 @@
-"""Command line ``tpf-sci``: tables, modes, mass, Cmatrix, report, sweeps, NASTRAN deck.
+"""Command line ``tpf-sci``: tables, modes, mass, Cmatrix, contributions, report, sweeps,
+uncertainty, NASTRAN deck.
 
 Every command accepts ``--design FILE.toml`` (``[design]`` and ``[constants]`` tables; any field
 of `DesignVector` / `ConstantsVector`) and ``--cache DIR``. Bad input gives one line on stderr
@@ -22,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from tpf_sci.design import ConstantsVector, DesignError, DesignVector, load_design
-from tpf_sci.integrated import MODEL_NAMES, VariantError, components_of
+from tpf_sci.integrated import MODEL_NAMES, OUTPUTS, VariantError, components_of
 
 __all__ = ["main"]
 
@@ -111,6 +112,22 @@ def cmd_cmatrix(args: argparse.Namespace) -> None:
         print(f"{row} = " + " ".join(terms))
 
 
+def cmd_contributions(args: argparse.Namespace) -> None:
+    from tpf_sci.contributions import cmatrix_contributions, contributions_text, grouped_shares
+
+    components_of(args.variant)
+    outputs = args.outputs or ["OPD12", "DWTx12", "DBSx12"]
+    unknown = sorted(set(outputs) - set(OUTPUTS))
+    if unknown:
+        raise CLIError(f"unknown outputs {unknown}; outputs: {list(OUTPUTS)}")
+    split = cmatrix_contributions(_model(args), args.variant)
+    if args.json:
+        print(json.dumps({out: grouped_shares(split, out, args.by) for out in outputs}, indent=2))
+        return
+    print(f"{args.variant}: shares of each output's variance by {args.by} (SI RMS)")
+    print(contributions_text(split, outputs, args.by, args.top))
+
+
 def cmd_report(args: argparse.Namespace) -> None:
     from tpf_sci.figures import write_figures
     from tpf_sci.report import mass_text, modes_text, table_json, table_text
@@ -166,6 +183,16 @@ def _parser() -> argparse.ArgumentParser:
     p = add("cmatrix", cmd_cmatrix, "the 15 x 54 optical sensitivity matrix")
     p.add_argument("--json", action="store_true")
     p.add_argument("--out", metavar="FILE.npz", help="save it")
+    p = add(
+        "contributions",
+        cmd_contributions,
+        "which element and axis drive each output: shares of its variance by Cmatrix column",
+    )
+    p.add_argument("variant", help="model name, e.g. OL or CL_ISO_ACS_SN_OC")
+    p.add_argument("--outputs", nargs="+", metavar="NAME", help="default OPD12 DWTx12 DBSx12")
+    p.add_argument("--by", choices=("node", "axis", "column"), default="node")
+    p.add_argument("--top", type=int, default=5, help="shares listed per output")
+    p.add_argument("--json", action="store_true")
     p = add("report", cmd_report, "Table 7.4 beside the thesis and all figures into a folder")
     p.add_argument("--out", default="results", metavar="DIR")
     p.add_argument("--variants", nargs="+", metavar="NAME")

@@ -1,0 +1,57 @@
+"""Cmatrix-column contributions of the TPF variants (f_max 30 Hz model): they rebuild the
+variance of `analyze`, the bypass is the sensor noise, and the command line reports them."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from blocks.performance import analyze
+from tpf_sci.cli import main
+from tpf_sci.contributions import cmatrix_contributions, contributions_text, grouped_shares
+from tpf_sci.design import ConstantsVector
+from tpf_sci.simulation import build_model
+
+FAST = ConstantsVector(f_max_hz=30.0)
+
+
+@pytest.fixture(scope="module")
+def model(tmp_path_factory):
+    return build_model(constants=FAST, cache_dir=tmp_path_factory.mktemp("fe"))
+
+
+def test_contributions_rebuild_the_variance_and_the_noise_bypasses(model):
+    name = "CL_ISO_ACS_SN_OC"
+    split = cmatrix_contributions(model, name)
+    ref = analyze(model.variant(name), model.grid, modal=False, check_stability=False)
+    np.testing.assert_allclose(split.total, ref.variance, rtol=1e-9)
+    quiet = analyze(model.variant("CL_ISO_ACS_OC"), model.grid, modal=False,
+                    check_stability=False)  # fmt: skip
+    np.testing.assert_allclose(split.remainder, ref.variance - quiet.variance, rtol=1e-6)
+
+
+def test_open_loop_shares_sum_to_one_without_bypass(model):
+    split = cmatrix_contributions(model, "OL")
+    for by in ("node", "axis", "column"):
+        shares = grouped_shares(split, "OPD12", by)
+        assert shares["bypass"] == 0.0
+        assert sum(shares.values()) == pytest.approx(1.0, rel=1e-10)
+    nodes = grouped_shares(split, "OPD12", "node")
+    assert set(nodes) - {"bypass"} <= {n.split(":")[1] for n in split.input_names}
+    assert "OPD12" in contributions_text(split, ["OPD12"], "axis")
+    with pytest.raises(ValueError, match="by must be one of"):
+        grouped_shares(split, "OPD12", "mode")
+
+
+def test_command_line(tmp_path, capsys):
+    design = tmp_path / "fast.toml"
+    design.write_text("[constants]\nf_max_hz = 30.0\n")
+    common = ["--design", str(design), "--cache", str(tmp_path / "fe"), "--quiet"]
+    assert main(["contributions", "OL", "--by", "axis", "--json", *common]) == 0
+    shares = json.loads(capsys.readouterr().out)
+    assert set(shares) == {"OPD12", "DWTx12", "DBSx12"}
+    assert sum(shares["OPD12"].values()) == pytest.approx(1.0, rel=1e-9)
+    assert main(["contributions", "OL", "--outputs", "OPD99", *common]) == 2
+    assert "unknown outputs ['OPD99']" in capsys.readouterr().err
