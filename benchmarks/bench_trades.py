@@ -91,7 +91,7 @@ def main() -> None:
 def modulus(model, n: int, ppb: float, out: str | None) -> None:
     """The chapter-8 study on the reduced basis, with its grid-convergence summary."""
     from blocks.freqgrid import frequency_grid
-    from tpf_sci.trades import kink_attribution, modulus_study, swing_summary
+    from tpf_sci.trades import edge_crossings, modulus_study, swing_summary
 
     t = time.perf_counter()
     basis = reanalysis_basis(model, ["truss_modulus"])
@@ -104,14 +104,15 @@ def modulus(model, n: int, ppb: float, out: str | None) -> None:
     print(f"{n} points: {time.perf_counter() - t:.0f} s, grids {study.grid_sizes}")
     if out:
         save_study(study, out)
-    ka = kink_attribution(study, model.full.block("rwa").spectrum.breakpoints)
+    y = study.rms["rwa"]["fine"][:, 1]
+    typical = np.median(np.abs(y[20:] / y[:-20] - 1))
     print(
-        f"OPD13 rwa fine: {ka.scales.size} local extrema, {ka.n_explained} within one step of "
-        f"a band-edge crossing by a mode with >= 1% of the variance (chance {ka.coverage:.1%})"
+        f"OPD13 rwa fine: crossings of band edges by modes with >= 1% of the variance (RMS "
+        f"change over +-10 steps; median change over 20 steps anywhere {typical:.2%}):"
     )
-    for scale, crossing in zip(ka.scales, ka.crossings, strict=True):
-        print(f"  scale {scale:.4f}: " + ("none" if crossing is None else
-              "mode {:.3f} Hz crosses edge {:.3f} Hz, share {:.1%}".format(*crossing)))  # fmt: skip
+    for c in edge_crossings(study, model.full.block("rwa").spectrum.breakpoints):
+        print(f"  scale {c.scale:.4f}: mode {c.mode_hz:.3f} Hz crosses {c.edge_hz:.1f} Hz, share "
+              f"{c.share:.1%}, RMS change {c.rms_change:+.2%}")  # fmt: skip
     for (dist, key), v in swing_summary(study).items():
         print(f"OPD13 {dist:5} {key:6}: swing {v['swing']:.3%}, extrema {v['extrema']}, "
               f"vs fine {v['vs_fine']:.3%}")  # fmt: skip

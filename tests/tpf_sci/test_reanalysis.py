@@ -14,7 +14,7 @@ from tpf_sci.presets import small_model
 from tpf_sci.simulation import build_model
 from tpf_sci.trades import (
     ModulusStudy,
-    kink_attribution,
+    edge_crossings,
     modulus_study,
     reanalysis_basis,
     reanalyze,
@@ -104,18 +104,20 @@ def test_bad_margin_is_named(model):
         reanalysis_basis(model, ["truss_modulus"], margin=-0.1)
 
 
-def test_kink_at_a_mode_leaving_the_band_is_attributed(model, basis):
+def test_a_mode_leaving_the_band_is_an_edge_crossing(model, basis):
     """Between scales 0.841 and 0.842 the 19.9997 Hz mode leaves the 20 Hz band (modal model
-    and RWA band limit): OPD13 drops there, and the drop is attributed to that edge."""
+    and RWA band limit): the crossing is found, and OPD13 drops across it."""
     grid = frequency_grid(model.variant("OL"), points_per_bandwidth=4.0, f_min=0.05,
                           f_max=CONSTANTS.f_max_hz * 1.0001)  # fmt: skip
     study = modulus_study(model, basis, np.linspace(0.835, 0.85, 16), grid)
     np.testing.assert_allclose(np.nansum(study.mode_share, axis=1), 1.0, rtol=1e-12)
     assert np.all(study.mode_hz[:, 0] == study.first_hz)
-    ka = kink_attribution(study, model.full.block("rwa").spectrum.breakpoints)
-    attributed = [c for c in ka.crossings if c is not None]
-    assert attributed and all(edge == CONSTANTS.f_max_hz for _, edge, _ in attributed)
-    assert 0 < ka.coverage < 0.5
+    (crossing,) = edge_crossings(study, model.full.block("rwa").spectrum.breakpoints, window=1)
+    assert crossing.edge_hz == CONSTANTS.f_max_hz and 19.99 < crossing.mode_hz < 20.0
+    assert 0.8405 < crossing.scale < 0.8415
+    y = study.rms["rwa"]["fine"][:, 1]
+    steps = y[1:] / y[:-1] - 1  # the trend rises; the crossing step is the only fall
+    assert crossing.rms_change < 0 and np.sum(steps < 0) == 1
 
 
 def _synthetic(y, mode_hz, share):
@@ -125,17 +127,14 @@ def _synthetic(y, mode_hz, share):
                         mode_hz[:, 0], mode_hz, share)  # fmt: skip
 
 
-def test_kink_attribution_on_a_constructed_curve():
-    """Extrema at points 5 (a mode crosses 5 Hz between points 4 and 5), 6 and 8 (no crossing
-    next to them)."""
-    y = np.array([0, 1, 2, 3, 4, 5, 4.5, 4.8, 5.2, 5.0, 4.9])
-    mode_hz = np.column_stack([4.56 + 0.09 * np.arange(11), np.full(11, 9.0)])
-    share = np.dstack([np.column_stack([np.full(11, 0.6), np.full(11, 0.4)])] * 3)
-    ka = kink_attribution(_synthetic(y, mode_hz, share), [5.0, 20.0])
-    np.testing.assert_array_equal(ka.scales, np.linspace(0.9, 1.1, 11)[[5, 6, 8]])
-    assert ka.crossings[0] == (pytest.approx(4.92), 5.0, 0.6)
-    assert ka.crossings[1] is None and ka.crossings[2] is None
-    assert ka.n_explained == 1
-    assert ka.coverage == pytest.approx(2 / 9)
-    weak = kink_attribution(_synthetic(y, mode_hz, share * 0.01), [5.0, 20.0])
-    assert weak.n_explained == 0
+def test_edge_crossings_on_constructed_modes():
+    """Mode 0 (60 %) crosses 5 Hz between points 4 and 5, mode 1 (0.5 %) crosses 9 Hz."""
+    y = np.array([0, 1, 2, 3, 4, 5, 4.5, 4.8, 5.2, 5.0, 4.9]) + 10.0
+    mode_hz = np.column_stack([4.56 + 0.09 * np.arange(11), 8.51 + 0.09 * np.arange(11)])
+    share = np.dstack([np.column_stack([np.full(11, 0.6), np.full(11, 0.005)])] * 3)
+    (c,) = edge_crossings(_synthetic(y, mode_hz, share), [5.0, 9.0, 20.0], window=2)
+    assert (c.scale, c.mode_hz, c.edge_hz, c.share) == (pytest.approx(1.0), pytest.approx(4.92),
+                                                        5.0, 0.6)  # fmt: skip
+    assert c.rms_change == pytest.approx(y[6] / y[3] - 1)
+    both = edge_crossings(_synthetic(y, mode_hz, share), [5.0, 9.0, 20.0], min_share=0.001)
+    assert [b.edge_hz for b in both] == [5.0, 9.0]

@@ -36,9 +36,9 @@ from tpf_sci.trades.fe import (
     with_solution,
 )
 from tpf_sci.trades.modulus import (
-    KinkAttribution,
+    EdgeCrossing,
     ModulusStudy,
-    kink_attribution,
+    edge_crossings,
     modulus_study,
     swing_summary,
 )
@@ -51,11 +51,11 @@ from tpf_sci.trades.regeneration import (
 )
 
 __all__ = [
-    "BASIS_MARGIN", "BLOCK_FIELDS", "BlockSweep", "ContourPath", "FESensitivities", "IsoGrid",
-    "KinkAttribution", "ModulusStudy", "ReanalysisBasis", "RegenerationSweep", "SweepPoint",
-    "SweepResult", "TradeEvaluator", "add_sweep_parser", "block_sweep", "design_sweep",
+    "BASIS_MARGIN", "BLOCK_FIELDS", "BlockSweep", "ContourPath", "EdgeCrossing", "FESensitivities",
+    "IsoGrid", "ModulusStudy", "ReanalysisBasis", "RegenerationSweep", "SweepPoint", "SweepResult",
+    "TradeEvaluator", "add_sweep_parser", "block_sweep", "design_sweep", "edge_crossings",
     "fe_rms_gradient", "fe_sensitivities", "follow_contour", "isoperformance_grid",
-    "kink_attribution", "modulus_study", "reanalysis_basis", "reanalyze", "reduced_basis",
-    "reduced_modes", "required_margin", "requirement", "scaled", "structural_solution",
-    "swing_summary", "taper_design", "taper_sweep", "with_solution",
+    "modulus_study", "reanalysis_basis", "reanalyze", "reduced_basis", "reduced_modes",
+    "required_margin", "requirement", "scaled", "structural_solution", "swing_summary",
+    "taper_design", "taper_sweep", "with_solution",
 ]  # fmt: skip

@@ -23,7 +23,7 @@ from tpf_sci.integrated import OUTPUTS
 from tpf_sci.layout import CRITICAL_NODES
 from tpf_sci.trades.fe import ReanalysisBasis, reduced_modes, required_margin
 
-__all__ = ["KinkAttribution", "ModulusStudy", "kink_attribution", "modulus_study", "swing_summary"]
+__all__ = ["EdgeCrossing", "ModulusStudy", "edge_crossings", "modulus_study", "swing_summary"]
 
 
 @dataclass(frozen=True)
@@ -136,73 +136,55 @@ def _padded(rows: list[np.ndarray]) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class KinkAttribution:
-    """Local extrema of a modulus-study curve and the band-edge crossings next to them.
+class EdgeCrossing:
+    """A mode crossing a disturbance band edge between two neighbouring scales.
 
     Attributes
     ----------
-    scales : (n_extrema,) where the curve has a local extremum
-    crossings : per extremum, the ``(mode Hz, edge Hz, share)`` of the largest-share mode that
-        crosses a disturbance band edge within ``window`` steps, or None (mode Hz: the lower of
-        its two frequencies; a mode leaving the modal model at f_max crosses that edge)
-    coverage : fraction of all interior points within ``window`` steps of such a crossing (what
-        a randomly placed extremum would match)
+    scale : the first scale after the crossing
+    mode_hz : the mode's frequency before the crossing, Hz (``inf`` after: it left the modal
+        model at f_max)
+    edge_hz : the edge crossed, Hz
+    share : the mode's share of the output's variance before the crossing
+    rms_change : relative change of the RMS from ``window`` steps before to ``window`` after
     """
 
-    scales: np.ndarray
-    crossings: tuple[tuple[float, float, float] | None, ...]
-    coverage: float
-
-    @property
-    def n_explained(self) -> int:
-        """Extrema with a crossing next to them."""
-        return sum(c is not None for c in self.crossings)
+    scale: float
+    mode_hz: float
+    edge_hz: float
+    share: float
+    rms_change: float
 
 
-def kink_attribution(
+def edge_crossings(
     study: ModulusStudy,
     edges: Sequence[float],
     output: int = 1,
     disturbance: str = "rwa",
     min_share: float = 0.01,
-    window: int = 1,
-) -> KinkAttribution:
-    """Match the local extrema of the fine-grid curve with modes crossing band edges.
+    window: int = 10,
+) -> tuple[EdgeCrossing, ...]:
+    """Modes carrying at least ``min_share`` of the output's variance that cross one of
+    ``edges`` (Hz; the wheel-harmonic band edges, `models.disturbances.band_edges`, and f_max)
+    as the scale grows, with the RMS change around each crossing (fine grid).
 
-    A mode carrying at least ``min_share`` of the output's variance whose frequency crosses one
-    of ``edges`` (Hz; the wheel-harmonic band edges, `models.disturbances.band_edges`) between
-    two neighbouring scales changes the slope of RMS versus scale abruptly: the spectrum it sits
-    in jumps. An extremum within ``window`` scale steps of such a crossing is attributed to it.
+    A lightly damped mode crossing an edge of the disturbance spectrum changes the RMS over
+    about its half-power bandwidth, ``2 zeta`` in relative frequency (``4 zeta`` in a stiffness
+    scale): a physical step in RMS versus modulus, unlike the grid artifacts.
     """
     y = study.rms[disturbance]["fine"][:, output]
-    dy = np.sign(np.diff(y))
-    extrema = np.flatnonzero(dy[1:] != dy[:-1]) + 1
     edges = np.sort(np.asarray(edges, float))
     # a padded (NaN) entry is a mode above f_max: leaving the band crosses the last edge
     hz, share = np.nan_to_num(study.mode_hz, nan=np.inf), study.mode_share[:, :, output]
     lo, hi = np.minimum(hz[:-1], hz[1:]), np.maximum(hz[:-1], hz[1:])
     crossed = np.searchsorted(edges, hi) > np.searchsorted(edges, lo)
-    strength = np.where(crossed, np.fmax(share[:-1], share[1:]), 0.0)
-    strength = np.nan_to_num(strength)
-    best = np.argmax(strength, axis=1)
-    best_share = strength[np.arange(best.size), best]
-    near = np.zeros(y.size, bool)
-    found = []
-    for i in np.flatnonzero(best_share >= min_share):
-        near[max(i - window + 1, 0) : i + window + 1] = True
-    for e in extrema:
-        steps = np.arange(max(e - window, 0), min(e + window, best.size))
-        steps = steps[best_share[steps] >= min_share]
-        if steps.size == 0:
-            found.append(None)
-            continue
-        i = steps[np.argmax(best_share[steps])]
-        k = best[i]
-        f_mode = min(hz[i, k], hz[i + 1, k])
-        edge = edges[np.argmin(np.abs(edges - f_mode))]
-        found.append((float(f_mode), float(edge), float(best_share[i])))
-    coverage = float(near[1:-1].mean()) if y.size > 2 else 0.0
-    return KinkAttribution(study.scales[extrema], tuple(found), coverage)
+    out = []
+    for i, k in zip(*np.nonzero(crossed & (np.nan_to_num(share[:-1]) >= min_share)), strict=True):
+        edge = edges[np.searchsorted(edges, lo[i, k])]
+        before, after = y[max(i - window + 1, 0)], y[min(i + window, y.size - 1)]
+        out.append(EdgeCrossing(float(study.scales[i + 1]), float(hz[i, k]), float(edge),
+                                float(share[i, k]), float(after / before - 1)))  # fmt: skip
+    return tuple(sorted(out, key=lambda c: c.scale))
 
 
 def _check_basis(basis: ReanalysisBasis, f_max_hz: float, min_scale: float) -> None:
