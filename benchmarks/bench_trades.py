@@ -110,7 +110,14 @@ def modulus(model, n: int, ppb: float, out: str | None) -> None:
         f"OPD13 rwa fine: crossings of band edges by modes with >= 1% of the variance (RMS "
         f"change over +-10 steps; median change over 20 steps anywhere {typical:.2%}):"
     )
-    for c in edge_crossings(study, model.full.block("rwa").spectrum.breakpoints):
+    crossings = edge_crossings(study, model.full.block("rwa").spectrum.breakpoints)
+    if out:
+        from tpf_sci.trades.plots import plot_modulus_study
+
+        plot_modulus_study(study.scales, study.rms, crossings=crossings).savefig(
+            Path(out).with_suffix(".png"), dpi=120
+        )
+    for c in crossings:
         print(f"  scale {c.scale:.4f}: mode {c.mode_hz:.3f} Hz crosses {c.edge_hz:.1f} Hz, share "
               f"{c.share:.1%}, RMS change {c.rms_change:+.2%}")  # fmt: skip
     for (dist, key), v in swing_summary(study).items():

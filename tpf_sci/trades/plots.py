@@ -55,10 +55,13 @@ def plot_isoperformance(iso: IsoGrid, output: str, requirement: float,
     return fig
 
 
-def plot_modulus_study(scales, rms: dict, first_hz=None, output: int = 1, label: str = "OPD13"):
-    """OPD versus truss-modulus scale on the three grids (Figs. 8-1, 8-2)."""
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
-    for ax, dist in zip(axes, ("rwa", "white"), strict=True):
+def plot_modulus_study(
+    scales, rms: dict, first_hz=None, output: int = 1, label: str = "OPD13", crossings=()
+):
+    """OPD versus truss-modulus scale on the three grids (Figs. 8-1, 8-2), and the converged
+    RWA curve alone with the band-edge ``crossings`` (`edge_crossings`) marked."""
+    fig, axes = plt.subplots(1, 3, figsize=(16, 4))
+    for ax, dist in zip(axes[:2], ("rwa", "white"), strict=True):
         for key, style in (("coarse", ":"), ("half", "--"), ("fine", "-")):
             ax.plot(scales, rms[dist][key][:, output] * (1e9 if dist == "rwa" else 1), style,
                     label=f"{key} grid")  # fmt: skip
@@ -67,6 +70,17 @@ def plot_modulus_study(scales, rms: dict, first_hz=None, output: int = 1, label:
         ax.set_title("RWA disturbance" if dist == "rwa" else "white noise")
         ax.grid(True, alpha=0.3)
         ax.legend()
+    ax = axes[2]
+    ax.plot(scales, rms["rwa"]["fine"][:, output] * 1e9, "-", label="fine grid")
+    for c in crossings:
+        ax.axvline(c.scale, color="C3", alpha=0.5, lw=0.8)
+        ax.annotate(f"{c.mode_hz:.1f} Hz / {c.edge_hz:.0f} Hz", (c.scale, 1.0), rotation=90,
+                    xycoords=("data", "axes fraction"), va="top", fontsize=7)  # fmt: skip
+    ax.set_xlabel("truss modulus / nominal")
+    ax.set_ylabel(f"{label} RMS [nm]")
+    ax.set_title("RWA, converged grid; lines: modes crossing band edges")
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
     return fig
 
 
