@@ -28,6 +28,8 @@ from tpf_sci.integrated import MODEL_NAMES, OUTPUTS, VariantError, components_of
 __all__ = ["main"]
 
 EXIT_USAGE = 2
+#: The variant whose drivers the report lists (every subsystem on).
+NOMINAL = "CL_ISO_ACS_SN_OC"
 
 
 class CLIError(Exception):
@@ -129,10 +131,12 @@ def cmd_contributions(args: argparse.Namespace) -> None:
 
 
 def cmd_report(args: argparse.Namespace) -> None:
+    from tpf_sci.contributions import drivers_text
     from tpf_sci.figures import write_figures
     from tpf_sci.report import mass_text, modes_text, table_json, table_text
 
-    result = _simulate(args, _variants(args))
+    variants = _variants(args)
+    result = _simulate(args, variants)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     text = "\n\n".join([
@@ -140,6 +144,7 @@ def cmd_report(args: argparse.Namespace) -> None:
         "Mass breakdown (Table 7.2)\n" + mass_text(result.model),
         "First flexible modes (Table 7.1)\n" + modes_text(result.model),
         table_text(result),
+        drivers_text(result.model, NOMINAL if NOMINAL in variants else variants[-1]),
     ])  # fmt: skip
     print(text)
     (out / "report.txt").write_text(text + "\n")

@@ -15,7 +15,13 @@ from collections.abc import Sequence
 from blocks.contributions import InputContributions, input_contributions
 from tpf_sci.integrated import OUTPUTS
 
-__all__ = ["GROUPINGS", "cmatrix_contributions", "contributions_text", "grouped_shares"]
+__all__ = [
+    "GROUPINGS",
+    "cmatrix_contributions",
+    "contributions_text",
+    "drivers_text",
+    "grouped_shares",
+]
 
 GROUPINGS = ("node", "axis", "column")
 
@@ -54,3 +60,16 @@ def contributions_text(
         terms = ", ".join(f"{name} {share:+.1%}" for name, share in shares)
         lines.append(f"{out:7} rms {rms:.4g}: {terms}")
     return "\n".join(lines)
+
+
+def drivers_text(
+    model, variant: str, outputs: Sequence[str] = ("OPD12", "DWTx12", "DBSx12"), top: int = 4
+) -> str:
+    """The report's section: shares of each output's variance in ``variant`` by axis and by
+    node (one composition of the variant)."""
+    split = cmatrix_contributions(model, variant)
+    return "\n".join([
+        f"What drives {variant}: shares of each output's variance (tpf-sci contributions)",
+        "by axis of the critical-node motions:", contributions_text(split, outputs, "axis", top),
+        "by critical node:", contributions_text(split, outputs, "node", top),
+    ])  # fmt: skip

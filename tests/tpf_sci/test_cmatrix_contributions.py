@@ -10,7 +10,12 @@ import pytest
 
 from blocks.performance import analyze
 from tpf_sci.cli import main
-from tpf_sci.contributions import cmatrix_contributions, contributions_text, grouped_shares
+from tpf_sci.contributions import (
+    cmatrix_contributions,
+    contributions_text,
+    drivers_text,
+    grouped_shares,
+)
 from tpf_sci.design import ConstantsVector
 from tpf_sci.simulation import build_model
 
@@ -55,3 +60,12 @@ def test_command_line(tmp_path, capsys):
     assert sum(shares["OPD12"].values()) == pytest.approx(1.0, rel=1e-9)
     assert main(["contributions", "OL", "--outputs", "OPD99", *common]) == 2
     assert "unknown outputs ['OPD99']" in capsys.readouterr().err
+
+
+def test_report_section_lists_axes_and_nodes(model):
+    text = drivers_text(model, "OL", ["OPD12"], top=2)
+    lines = text.splitlines()
+    assert lines[0].startswith("What drives OL")
+    assert lines[2].startswith("OPD12") and lines[4].startswith("OPD12")
+    axis_names = {n.split(":")[2] for n in cmatrix_contributions(model, "OL").input_names}
+    assert lines[2].split(": ")[1].split()[0] in axis_names
