@@ -15,6 +15,19 @@ the closed loop is recovered exactly by a small solve per frequency::
 follow from ``dT = W dH Z`` with ``W = T_yv (I - H T_uv)^-1``, and source-spectrum parameters
 (the sensor-noise corner) from ``T dS T^H``. Each RMS is integrated on the fixed grid of the
 sweep (the same trapezoid rule as `blocks.performance.analyze`, against which it is checked).
+
+One swept `ChannelFilter` (the same scalar filter ``h(f)`` on every channel, as the isolator):
+``H = h I``, and with the eigen-decomposition ``T_uv = V diag(lambda) V^-1`` per frequency::
+
+    T = T_yd + P diag(e) Q,   e_i = h / (1 - h lambda_i),   P = T_yv V,   Q = V^-1 T_ud
+
+so the variance is a quadratic form in ``e`` whose coefficients (``T_yd S T_yd^H``,
+``P (Q S T_yd^H)`` and ``P (Q S Q^H) P^H``, per output and frequency) are formed once; a point
+then costs a few products of size ``n_f n_y n^2`` instead of a solve and a spectral product per
+frequency, and ``de_i/dp = d_i^2 dh/dp`` with ``d_i = 1 / (1 - h lambda_i)`` gives the gradient.
+It is used when those coefficients fit in ``memory_bytes`` and ``V`` is well conditioned
+(`SCALAR_PATH_MAX_COND`); otherwise, and for several blocks or source parameters, the general
+solve. Both agree to rounding (tested).
 """
 
 from __future__ import annotations
@@ -24,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from blocks import Block, Diagram, FrequencyGrid, PerformanceError
+from blocks import Block, ChannelFilter, Diagram, FrequencyGrid, PerformanceError
 from blocks.frequency import (
     DEFAULT_MEMORY_BYTES,
     Column,
@@ -41,7 +54,10 @@ from blocks.performance import (
     trapezoid_weights,
 )
 
-__all__ = ["BlockSweep", "SweepPoint"]
+__all__ = ["SCALAR_PATH_MAX_COND", "BlockSweep", "SweepPoint"]
+
+#: Largest condition number of the eigenvector matrices of ``T_uv`` for the scalar-filter path.
+SCALAR_PATH_MAX_COND = 1e6
 
 
 @dataclass(frozen=True)
@@ -133,6 +149,30 @@ class BlockSweep:
             for g in self.groups
             if g.source not in self.sources
         }
+        self._scalar = self._scalar_path(memory_bytes)
+
+    @property
+    def uses_scalar_path(self) -> bool:
+        """Whether points are evaluated by the scalar-filter quadratic form (module notes)."""
+        return self._scalar is not None
+
+    def _scalar_path(self, memory_bytes: float) -> _ScalarFilterForm | None:
+        if self.sources or len(self.blocks) != 1:
+            return None
+        block = self.diagram.block(self.blocks[0])
+        ny, n = self.T_yv.shape[1], self.T_uv.shape[1]
+        if (not isinstance(block, ChannelFilter)
+                or _ScalarFilterForm.nbytes(self.f_hz.size, ny, n) > memory_bytes):  # fmt: skip
+            return None
+        lam, V = np.linalg.eig(self.T_uv)
+        if not np.all(np.isfinite(lam)) or np.linalg.cond(V).max() > SCALAR_PATH_MAX_COND:
+            return None
+        S = np.zeros((self.f_hz.size, self.T_ud.shape[2], self.T_ud.shape[2]), dtype=complex)
+        for g, sl in zip(self.groups, self.slices, strict=True):
+            S[:, sl, sl] = self._spectra[g.name]
+        Q = np.linalg.solve(V, self.T_ud)
+        a = self.weights @ _diag_quad(self.T_yd, S, self.T_yd)
+        return _ScalarFilterForm(lam, a, self.T_yv @ V, Q @ S, self.T_yd, Q, self.weights)
 
     def _compose(self, outs, u_rows, stoch, inj, memory_bytes) -> None:
         plan = compile_diagram(self.diagram, cut=self.blocks)
@@ -175,6 +215,8 @@ class BlockSweep:
             raise PerformanceError(f"parameters {unknown} are not swept; swept: {list(vals)}")
         vals.update(values or {})
         blocks = self._rebuilt(vals)
+        if self._scalar is not None:
+            return self._scalar_point(vals, blocks[self.blocks[0]], gradient)
         f, w = self.f_hz, self.weights
         H = self._stacked(blocks, f)
         nu = self.T_uv.shape[1]
@@ -216,6 +258,23 @@ class BlockSweep:
             drms = np.where(rms[:, None] > 0, dvar / (2 * rms[:, None]), 0.0)
         return SweepPoint(dict(vals), self.output_names, rms, variance, drms, dvar)
 
+    def _scalar_point(self, vals, block: ChannelFilter, gradient: bool) -> SweepPoint:
+        form = self._scalar
+        h = block.scalar_response(self.f_hz)
+        d = 1.0 / (1.0 - h[:, None] * form.lam)
+        e = h[:, None] * d
+        variance = form.variance(e)
+        rms = np.sqrt(variance)
+        if not gradient:
+            return SweepPoint(dict(vals), self.output_names, rms, variance)
+        dvar = np.column_stack([
+            form.d_variance(e, d**2 * block.response_derivative(self.f_hz, q)[:, :1, 0])
+            for _, q in self._refs
+        ])  # fmt: skip
+        with np.errstate(divide="ignore", invalid="ignore"):
+            drms = np.where(rms[:, None] > 0, dvar / (2 * rms[:, None]), 0.0)
+        return SweepPoint(dict(vals), self.output_names, rms, variance, drms, dvar)
+
     def _rebuilt(self, vals: Mapping[str, float]) -> dict[str, Block]:
         per_block: dict[str, dict[str, float]] = {}
         for p, (b, q) in zip(self.parameters, self._refs, strict=True):
@@ -237,6 +296,39 @@ def _group(group, blocks: Mapping[str, Block]):
 
         return replace(group, spectrum=blocks[group.source].spectrum)
     return group
+
+
+class _ScalarFilterForm:
+    """The variance as a quadratic form in ``e`` (module notes), coefficients weighted by the
+    trapezoid rule and laid out for one matrix-vector product per point: the cross term ``b``
+    (ny, nf n) and the quadratic term ``c`` on the pairs ``i <= j`` only (ny, nf n(n+1)/2, it is
+    Hermitian in ``i, j``), off-diagonal pairs counted twice."""
+
+    def __init__(self, lam, a, P, QS, T_yd, Q, w) -> None:
+        nf, ny, n = P.shape
+        self.lam, self.a = lam, a
+        self.pairs = np.triu_indices(n)
+        i, j = self.pairs
+        b = 2 * np.einsum("f,foi,fio->ofi", w, P, QS @ np.conj(np.swapaxes(T_yd, 1, 2)))
+        self.b = b.reshape(ny, nf * n)
+        M = (QS @ np.conj(np.swapaxes(Q, 1, 2)))[:, i, j]  # (nf, n_pairs)
+        c = P[:, :, i] * M[:, None, :] * np.conj(P[:, :, j]) * np.where(i == j, 1.0, 2.0)
+        self.c = np.ascontiguousarray(np.swapaxes(c * w[:, None, None], 0, 1)).reshape(ny, -1)
+
+    @staticmethod
+    def nbytes(nf: int, ny: int, n: int) -> int:
+        """Memory of the coefficients, bytes."""
+        return 16 * nf * ny * (n + n * (n + 1) // 2)
+
+    def variance(self, e: np.ndarray) -> np.ndarray:
+        i, j = self.pairs
+        quad = self.c @ (e[:, i] * np.conj(e[:, j])).ravel()
+        return self.a + (self.b @ e.ravel()).real + quad.real
+
+    def d_variance(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:
+        i, j = self.pairs
+        d_pairs = de[:, i] * np.conj(e[:, j]) + e[:, i] * np.conj(de[:, j])
+        return (self.b @ de.ravel()).real + (self.c @ d_pairs.ravel()).real
 
 
 def _diag_quad(X: np.ndarray, S: np.ndarray, Y: np.ndarray) -> np.ndarray:

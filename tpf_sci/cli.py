@@ -126,7 +126,7 @@ def cmd_contributions(args: argparse.Namespace) -> None:
     if args.json:
         print(json.dumps({out: grouped_shares(split, out, args.by) for out in outputs}, indent=2))
         return
-    print(f"{args.variant}: shares of each output's variance by {args.by} (SI RMS)")
+    print(f"{args.variant}: shares of each output's variance by {args.by}")
     print(contributions_text(split, outputs, args.by, args.top))
 
 

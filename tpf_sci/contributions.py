@@ -14,6 +14,7 @@ from collections.abc import Sequence
 
 from blocks.contributions import InputContributions, input_contributions
 from tpf_sci.integrated import OUTPUTS
+from tpf_sci.report import UNITS, metric
 
 __all__ = [
     "GROUPINGS",
@@ -52,13 +53,14 @@ def grouped_shares(split: InputContributions, output: str, by: str = "node") -> 
 def contributions_text(
     split: InputContributions, outputs: Sequence[str] = OUTPUTS, by: str = "node", top: int = 5
 ) -> str:
-    """One line per output: RMS and the ``top`` largest shares."""
+    """One line per output: RMS (nm, nrad, um) and the ``top`` largest shares."""
     lines = []
     for out in outputs:
         rms = float(split.total[split.output_names.index(out)]) ** 0.5
+        unit, scale = UNITS[metric(out)]
         shares = list(grouped_shares(split, out, by).items())[:top]
         terms = ", ".join(f"{name} {share:+.1%}" for name, share in shares)
-        lines.append(f"{out:7} rms {rms:.4g}: {terms}")
+        lines.append(f"{out:7} {rms * scale:.4g} {unit}: {terms}")
     return "\n".join(lines)
 
 

@@ -68,6 +68,28 @@ def test_block_sweep_equals_engine(model, grid, sweep, values):
     assert np.max(np.abs(point.rms / ref.rms - 1)) < 1e-10
 
 
+@pytest.mark.parametrize("corner", [1.5, 10.0, 24.0])
+def test_scalar_filter_path_equals_engine_and_general_path(model, grid, sweep, corner):
+    """One swept isolator takes the eigen-decomposed quadratic form; it must agree with the
+    engine and with the general solve (the three-parameter sweep) to rounding."""
+    scalar = BlockSweep(model.variant(VARIANT), ["iso.corner_hz", "iso.damping"], grid)
+    assert scalar.uses_scalar_path and not sweep.uses_scalar_path
+    point = scalar.evaluate({"iso.corner_hz": corner}, gradient=True)
+    ref = analyze(_changed(model.variant(VARIANT), {"iso.corner_hz": corner}), grid, modal=False,
+                  check_stability=False)  # fmt: skip
+    assert np.max(np.abs(point.rms / ref.rms - 1)) < 1e-10
+    general = sweep.evaluate({"iso.corner_hz": corner}, gradient=True)
+    k = sweep.parameters.index("iso.corner_hz")
+    scale = np.abs(general.d_rms[:, k]).max()
+    assert np.max(np.abs(point.d_rms[:, 0] - general.d_rms[:, k])) < 1e-8 * scale
+    h = 1e-4 * 0.4
+    damped = [analyze(_changed(model.variant(VARIANT), {"iso.corner_hz": corner,
+                                                       "iso.damping": 0.4 + s * h}),
+                      grid, modal=False, check_stability=False).rms for s in (1, -1)]  # fmt: skip
+    fd = (damped[0] - damped[1]) / (2 * h)
+    assert np.max(np.abs(point.d_rms[:, 1] - fd)) < 1e-4 * np.abs(fd).max()
+
+
 def test_block_gradients_equal_finite_differences(model, grid, sweep):
     values = {"iso.corner_hz": 4.0, "oc.bandwidth_hz": 60.0, "sn.corner_hz": 60.0}
     point = sweep.evaluate(values, gradient=True)
