@@ -57,12 +57,16 @@ def main() -> None:
         ev([corner])
     t_sweep = time.perf_counter() - t
     t = time.perf_counter()
-    t_analysis = 0.0
+    t_analysis, worst = 0.0, 0.0
     for corner in corners[: args.sample]:
-        # the FE cache is keyed on the whole design vector, so each call also re-solves modes
+        # the FE cache keys on structural fields only: these calls reuse the modes
         res = run_simulation(d.replace(isolator_corner_hz=float(corner)), c, variants=[VARIANT])
         t_analysis += res.timings_s[VARIANT] / args.sample
+        ref = np.array([res.rms(VARIANT, o) for o in ev.output_names])
+        worst = max(worst, float(np.max(np.abs(ev([corner], gradient=False)[0] / ref - 1))))
     t_run = (time.perf_counter() - t) / args.sample
+    print(f"sweep path: {'scalar filter' if ev.sweep.uses_scalar_path else 'general'}; max "
+          f"relative RMS difference from run_simulation {worst:.1e}")  # fmt: skip
     print(f"run_simulation analysis step alone {t_analysis:.2f} s/call -> ratio "
           f"{100 * t_analysis / (t_cut + t_sweep):.1f}x")  # fmt: skip
     print(f"isolator sweep: cut {t_cut:.2f} s + 100 points {t_sweep:.2f} s (with gradients); "
