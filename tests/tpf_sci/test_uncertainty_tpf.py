@@ -170,9 +170,12 @@ def test_truss_modulus_beyond_the_basis_is_refused(model, func):
 
 def test_truss_modulus_reduced_basis_against_full_regeneration(model, func):
     """With a basis of modes to f_max only, a mode entering the 15 Hz band at -10% made the
-    two differ by 3.5%; the basis margin (modes to 1.15 f_max) covers it."""
+    two differ by 3.5%; the basis margin (modes to 1.15 f_max) covers it. At nominal the basis
+    comes from its own FE solve to 1.15 f_max, which agrees with the model's solve to ~6e-9 in
+    frequency; with 1 % damping that moves RMS by 5e-7 to 2e-6 (measured), hence 1e-5 there
+    (it was 1e-6 when the basis reused the model's own solve)."""
     shared = ReanalysisData.build(model)
-    for scale, tol in ((1.0, 1e-6), (1.1, 1e-3), (0.9, 1e-3)):
+    for scale, tol in ((1.0, 1e-5), (1.1, 1e-3), (0.9, 1e-3)):
         params = {"truss_modulus": scale * DESIGN.truss_modulus}
         reduced, full = func(params, shared), func(params, model)
         for o in OUTPUTS:
