@@ -99,9 +99,12 @@ def test_modulus_study_rejects_a_short_basis(model):
     assert modulus_study(model, bare, [0.95, 1.2], grid).rms["rwa"]["fine"].shape == (2, 3)
 
 
-def test_bad_margin_is_named(model):
-    with pytest.raises(DesignError, match="margin"):
-        reanalysis_basis(model, ["truss_modulus"], margin=-0.1)
+def test_bad_margin_and_field_are_named(model):
+    for margin in (-0.1, float("nan")):
+        with pytest.raises(DesignError, match="margin"):
+            reanalysis_basis(model, ["truss_modulus"], margin=margin)
+    with pytest.raises(DesignError, match="no_such_field"):
+        reanalysis_basis(model, ["no_such_field"])
 
 
 def test_a_mode_leaving_the_band_is_an_edge_crossing(model, basis):

@@ -362,8 +362,10 @@ def reanalysis_basis(
     0.15 all are within 1.7e-5 of a full re-solve). ``solver`` and ``cache_dir`` as in
     `structural_solution`; ``model`` is a `tpf_sci.simulation.TPFModel`.
     """
-    if margin < 0:
+    if not margin >= 0:
         raise DesignError(f"basis margin must be >= 0, got {margin}")
+    for field in fields:  # named errors before the FE solve
+        scaled(model.design, model.constants, field, 1.0)
     cutoff = (1.0 + margin) * model.constants.f_max_hz
     constants = dataclasses.replace(model.constants, f_max_hz=cutoff)
     solution = structural_solution(model.design, constants, model.options.structure, solver,
