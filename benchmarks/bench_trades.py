@@ -83,13 +83,18 @@ def main() -> None:
         reduced_modes(model, basis, [s - 1])
     t_red = (time.perf_counter() - t) / 20
     t = time.perf_counter()
-    structural_solution(*scaled(d, c, "truss_modulus", 1.01), model.options.structure, "sparse")
+    # the sample is the study's softest point, where modes enter the band from above f_max
+    full = structural_solution(*scaled(d, c, "truss_modulus", 0.8), model.options.structure,
+                               "sparse").modes  # fmt: skip
     t_full = time.perf_counter() - t
+    red = reduced_modes(model, basis, [-0.2])
+    n = min(red.n_modes, full.n_modes)
+    err = np.max(np.abs(red.frequencies_hz[6:n] / full.frequencies_hz[6:n] - 1))
     print(f"modulus sweep: basis {basis.basis.size} vectors built in {t_basis:.1f} s; reduced "
           f"solve {t_red:.3f} s/point -> 1000 points {t_basis + 1000 * t_red:.0f} s; full FE "
-          f"re-solve "
-          f"{t_full:.1f} s/point -> 1000 points {1000 * t_full:.0f} s; ratio "
-          f"{1000 * t_full / (t_basis + 1000 * t_red):.1f}x (eigen-solutions only)")  # fmt: skip
+          f"re-solve {t_full:.1f} s/point -> 1000 points {1000 * t_full:.0f} s; ratio "
+          f"{1000 * t_full / (t_basis + 1000 * t_red):.1f}x (eigen-solutions only); at 0.8x "
+          f"{red.n_modes} vs {full.n_modes} modes, max frequency error {err:.1e}")  # fmt: skip
 
 
 def modulus(model, n: int, ppb: float, out: str | None) -> None:
