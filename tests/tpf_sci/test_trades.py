@@ -192,3 +192,20 @@ def test_taper_keeps_truss_mass():
     assert tapered.frame_width[0] == pytest.approx(0.6) and tapered.frame_width[4] == pytest.approx(
         1.4
     )
+
+
+def test_block_field_sweep_needs_no_regeneration_and_matches_run_simulation(model, tmp_path):
+    from tpf_sci.simulation import run_simulation
+    from tpf_sci.trades import design_sweep
+
+    sweep = design_sweep("isolator_corner_hz", [2.0, 12.0], DESIGN, CONSTANTS,
+                         cache_dir=tmp_path)  # fmt: skip
+    for k, corner in enumerate(sweep.values):
+        res = run_simulation(DESIGN.replace(isolator_corner_hz=corner), CONSTANTS,
+                             variants=[VARIANT], cache_dir=tmp_path)  # fmt: skip
+        ref = np.array([res.rms(VARIANT, o) for o in sweep.output_names])
+        assert np.max(np.abs(sweep.rms[VARIANT][k] / ref - 1)) < 1e-10
+    assert np.all(sweep.first_flexible_hz == model.first_flexible_hz)
+    with pytest.raises(DesignError, match="needs block 'iso'"):
+        design_sweep("isolator_corner_hz", [2.0], DESIGN, CONSTANTS, variants=["OL"],
+                     cache_dir=tmp_path)  # fmt: skip

@@ -3,7 +3,8 @@
 `taper_sweep` is thesis 7.2.2 (Fig. 7-13): square truss sections with a symmetric linear taper
 (`DesignVector.tapered`), the rod radius rescaled uniformly so that the truss mass equals the
 untapered truss's exactly (the thesis: "constant total truss mass"). `design_sweep` sweeps any
-numeric field; ``add_sweep_parser`` registers ``tpf-sci sweep FIELD START STOP N``.
+numeric field (block fields on a cached cut, without regeneration); ``add_sweep_parser``
+registers ``tpf-sci sweep FIELD START STOP N``.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from tpf_sci.design import ConstantsVector, DesignError, DesignVector, uniform
+from tpf_sci.trades.block_trades import BLOCK_FIELDS, block_sweep
 from tpf_sci.trades.fe import scaled
 
 __all__ = ["RegenerationSweep", "add_sweep_parser", "design_sweep", "taper_design", "taper_sweep"]
@@ -91,10 +93,15 @@ def design_sweep(
 ) -> RegenerationSweep:
     """Regenerate and analyse at each value of ``field`` (absolute for a number, a uniform scale
     factor for a vector field; ``field="taper"`` for `taper_design`); ``options`` is passed to
-    `tpf_sci.simulation.run_simulation`."""
+    `tpf_sci.simulation.run_simulation`. A block field (`BLOCK_FIELDS`: the isolator corner, the
+    optical-control bandwidth) changes no structure: it is swept on one model by the cached cut
+    of `block_sweep` (the same grid and RMS as `run_simulation`, to rounding)."""
     from tpf_sci.simulation import run_simulation
 
     design, constants = design or DesignVector(), constants or ConstantsVector()
+    if field in BLOCK_FIELDS:
+        return _block_field_sweep(field, values, design, constants, variants, cache_dir,
+                                  progress, options)  # fmt: skip
     first, mass, rms = [], [], {v: [] for v in variants}
     names: tuple[str, ...] = ()
     for value in values:
@@ -111,6 +118,20 @@ def design_sweep(
             rms[v].append(list(res.results[v].rms.values()))
     return RegenerationSweep(field, np.asarray(values, float), np.array(first), np.array(mass),
                              {k: np.array(v) for k, v in rms.items()}, names)  # fmt: skip
+
+
+def _block_field_sweep(field, values, design, constants, variants, cache_dir, progress, options):
+    from tpf_sci.simulation import build_model
+
+    values = np.asarray(values, float)
+    model = build_model(design, constants, options=options, cache_dir=cache_dir,
+                        progress=progress)  # fmt: skip
+    sweeps = {v: block_sweep(model, v, field, values) for v in variants}
+    n = values.size
+    return RegenerationSweep(field, values, np.full(n, model.first_flexible_hz),
+                             np.full(n, model.mass_breakdown["truss"]),
+                             {v: s.rms for v, s in sweeps.items()},
+                             next(iter(sweeps.values())).output_names)  # fmt: skip
 
 
 def taper_sweep(
