@@ -167,12 +167,10 @@ class BlockSweep:
         lam, V = np.linalg.eig(self.T_uv)
         if not np.all(np.isfinite(lam)) or np.linalg.cond(V).max() > SCALAR_PATH_MAX_COND:
             return None
-        S = np.zeros((self.f_hz.size, self.T_ud.shape[2], self.T_ud.shape[2]), dtype=complex)
-        for g, sl in zip(self.groups, self.slices, strict=True):
-            S[:, sl, sl] = self._spectra[g.name]
         Q = np.linalg.solve(V, self.T_ud)
-        a = self.weights @ _diag_quad(self.T_yd, S, self.T_yd)
-        return _ScalarFilterForm(lam, a, self.T_yv @ V, Q @ S, self.T_yd, Q, self.weights)
+        groups = [(self.T_yd[:, :, sl], Q[:, :, sl], self._spectra[g.name])
+                  for g, sl in zip(self.groups, self.slices, strict=True)]  # fmt: skip
+        return _ScalarFilterForm(lam, self.T_yv @ V, groups, self.weights)
 
     def _compose(self, outs, u_rows, stoch, inj, memory_bytes) -> None:
         plan = compile_diagram(self.diagram, cut=self.blocks)
@@ -304,15 +302,22 @@ class _ScalarFilterForm:
     (ny, nf n) and the quadratic term ``c`` on the pairs ``i <= j`` only (ny, nf n(n+1)/2, it is
     Hermitian in ``i, j``), off-diagonal pairs counted twice."""
 
-    def __init__(self, lam, a, P, QS, T_yd, Q, w) -> None:
+    def __init__(self, lam, P, groups, w) -> None:
+        """``groups``: per independent stochastic group ``(T_yd, Q, S)``, its columns of
+        ``T_yd`` and ``Q`` and its PSD (the terms are linear in S, so they add up)."""
         nf, ny, n = P.shape
-        self.lam, self.a = lam, a
+        self.lam = lam
         self.pairs = np.triu_indices(n)
         i, j = self.pairs
-        b = 2 * np.einsum("f,foi,fio->ofi", w, P, QS @ np.conj(np.swapaxes(T_yd, 1, 2)))
-        self.b = b.reshape(ny, nf * n)
-        M = (QS @ np.conj(np.swapaxes(Q, 1, 2)))[:, i, j]  # (nf, n_pairs)
-        c = P[:, :, i] * M[:, None, :] * np.conj(P[:, :, j]) * np.where(i == j, 1.0, 2.0)
+        a, cross, M = np.zeros(ny), np.zeros((nf, n, ny), complex), np.zeros((nf, n, n), complex)
+        for T_yd, Q, S in groups:
+            QS = Q @ S
+            a += w @ _diag_quad(T_yd, S, T_yd)
+            cross += QS @ np.conj(np.swapaxes(T_yd, 1, 2))
+            M += QS @ np.conj(np.swapaxes(Q, 1, 2))
+        self.a = a
+        self.b = (2 * np.einsum("f,foi,fio->ofi", w, P, cross)).reshape(ny, nf * n)
+        c = P[:, :, i] * M[:, None, i, j] * np.conj(P[:, :, j]) * np.where(i == j, 1.0, 2.0)
         self.c = np.ascontiguousarray(np.swapaxes(c * w[:, None, None], 0, 1)).reshape(ny, -1)
 
     @staticmethod
