@@ -1,5 +1,5 @@
-"""Command line ``tpf-sci``: tables, modes, mass, Cmatrix, contributions, report, sweeps,
-uncertainty, NASTRAN deck.
+"""Command line ``tpf-sci``: tables, modes, mass, Cmatrix, contributions, elasticities, report,
+sweeps, uncertainty, NASTRAN deck.
 
 Every command accepts ``--design FILE.toml`` (``[design]`` and ``[constants]`` tables; any field
 of `DesignVector` / `ConstantsVector`) and ``--cache DIR``. Bad input gives one line on stderr
@@ -130,6 +130,25 @@ def cmd_contributions(args: argparse.Namespace) -> None:
     print(contributions_text(split, outputs, args.by, args.top))
 
 
+def cmd_elasticities(args: argparse.Namespace) -> None:
+    from tpf_sci.trades import elasticities
+
+    components_of(args.variant)
+    e = elasticities(_model(args), args.variant, args.fields)
+    if args.json:
+        print(json.dumps({"variant": e.variant, "fields": list(e.fields),
+                          "rms": dict(zip(e.output_names, e.rms.tolist(), strict=True)),
+                          "elasticities": {o: dict(zip(e.fields, row.tolist(), strict=True))
+                                           for o, row in zip(e.output_names, e.values,
+                                                             strict=True)}},
+                         indent=2))  # fmt: skip
+        return
+    print(e.text())
+    for out in ("OPD12", "DWTx12", "DBSx12"):
+        field, value = e.best(out)
+        print(f"{out}: largest effect from {field} ({value:+.3f} per unit relative change)")
+
+
 def cmd_report(args: argparse.Namespace) -> None:
     from tpf_sci.contributions import drivers_text
     from tpf_sci.figures import write_figures
@@ -197,6 +216,16 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--outputs", nargs="+", metavar="NAME", help="default OPD12 DWTx12 DBSx12")
     p.add_argument("--by", choices=("node", "axis", "column"), default="node")
     p.add_argument("--top", type=int, default=5, help="shares listed per output")
+    p.add_argument("--json", action="store_true")
+    from tpf_sci.trades import DEFAULT_FIELDS
+
+    p = add(
+        "elasticities",
+        cmd_elasticities,
+        "d ln RMS / d ln p of every output for block and structural fields (analytic)",
+    )
+    p.add_argument("variant", nargs="?", default=NOMINAL, help=f"model name (default {NOMINAL})")
+    p.add_argument("--fields", nargs="+", default=list(DEFAULT_FIELDS), metavar="FIELD")
     p.add_argument("--json", action="store_true")
     p = add("report", cmd_report, "Table 7.4 beside the thesis and all figures into a folder")
     p.add_argument("--out", default="results", metavar="DIR")

@@ -69,3 +69,20 @@ def test_report_section_lists_axes_and_nodes(model):
     assert lines[2].startswith("OPD12") and lines[4].startswith("OPD12")
     axis_names = {n.split(":")[2] for n in cmatrix_contributions(model, "OL").input_names}
     assert lines[2].split(": ")[1].split()[0] in axis_names
+
+
+def test_elasticities_command(tmp_path, capsys):
+    design = tmp_path / "small.toml"
+    design.write_text(
+        "[design]\nn_bays = 8\nelement_radius = 0.01016\nframe_width = 1.0\n"
+        "frame_height = 1.0\n[constants]\nmesh_res = 1\nf_max_hz = 20.0\n"
+    )
+    common = ["--design", str(design), "--cache", str(tmp_path / "fe"), "--quiet"]
+    fields = ["--fields", "isolator_corner_hz", "truss_modulus"]
+    assert main(["elasticities", "CL_ISO_ACS_SN_OC", *fields, "--json", *common]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["fields"] == ["isolator_corner_hz", "truss_modulus"]
+    assert set(data["elasticities"]["OPD12"]) == set(data["fields"])
+    assert data["elasticities"]["OPD12"]["isolator_corner_hz"] > 0  # lower corner, better
+    assert main(["elasticities", "OL", "--fields", "no_such_field", *common]) == 2
+    assert "no_such_field" in capsys.readouterr().err

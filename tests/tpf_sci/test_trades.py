@@ -209,3 +209,24 @@ def test_block_field_sweep_needs_no_regeneration_and_matches_run_simulation(mode
     with pytest.raises(DesignError, match="needs block 'iso'"):
         design_sweep("isolator_corner_hz", [2.0], DESIGN, CONSTANTS, variants=["OL"],
                      cache_dir=tmp_path)  # fmt: skip
+
+
+def test_elasticities_combine_block_and_structural_gradients(exact_model, grid):
+    from tpf_sci.trades import elasticities
+
+    fields = ("isolator_corner_hz", "truss_modulus", "mirror_modulus")
+    e = elasticities(exact_model, VARIANT, fields, grid)
+    grad = fe_rms_gradient(exact_model, VARIANT, fe_sensitivities(exact_model, fields[1:]), grid)
+    np.testing.assert_allclose(e.rms, grad.rms, rtol=1e-10)
+    np.testing.assert_allclose(e.values[:, 1:], grad.d_rms / grad.rms[:, None], rtol=1e-12)
+    # the block column against central differences of ln RMS on the value path
+    ev = TradeEvaluator(exact_model, VARIANT, ["isolator_corner_hz"], grid)
+    p, h = DESIGN.isolator_corner_hz, 1e-4
+    up, down = (ev([p * (1 + s * h)], gradient=False)[0] for s in (1, -1))
+    np.testing.assert_allclose(e.values[:, 0], (np.log(up) - np.log(down)) / (2 * h), rtol=1e-5,
+                               atol=1e-7)  # fmt: skip
+    assert e.best("OPD12")[0] in fields
+    ol = elasticities(exact_model, "OL", fields, grid)
+    assert np.all(ol.values[:, 0] == 0.0) and "OPD12" in ol.text(["OPD12"])
+    with pytest.raises(DesignError, match="twice"):
+        elasticities(exact_model, VARIANT, ["truss_modulus", "truss_modulus"], grid)

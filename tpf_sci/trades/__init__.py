@@ -5,6 +5,7 @@
 * `fe`: FE eigen-sensitivities, analytic d(RMS)/d(structural parameter), reduced-basis and
   full re-analysis.
 * `modulus`: the chapter-8 truss-modulus study.
+* `elasticities`: d ln RMS / d ln p of every output for block and structural fields.
 * `regeneration`: DesignVector sweeps that rebuild the model (taper), the ``sweep`` command.
 """
 
@@ -20,6 +21,7 @@ from tpf_sci.trades.block_trades import (
     isoperformance_grid,
     requirement,
 )
+from tpf_sci.trades.elasticities import DEFAULT_FIELDS, Elasticities, elasticities
 from tpf_sci.trades.fe import (
     BASIS_MARGIN,
     FESensitivities,
@@ -51,11 +53,41 @@ from tpf_sci.trades.regeneration import (
 )
 
 __all__ = [
-    "BASIS_MARGIN", "BLOCK_FIELDS", "BlockSweep", "ContourPath", "EdgeCrossing", "FESensitivities",
-    "IsoGrid", "ModulusStudy", "ReanalysisBasis", "RegenerationSweep", "SweepPoint", "SweepResult",
-    "TradeEvaluator", "add_sweep_parser", "block_sweep", "design_sweep", "edge_crossings",
-    "fe_rms_gradient", "fe_sensitivities", "follow_contour", "isoperformance_grid",
-    "modulus_study", "reanalysis_basis", "reanalyze", "reduced_basis", "reduced_modes",
-    "required_margin", "requirement", "scaled", "structural_solution", "swing_summary",
-    "taper_design", "taper_sweep", "with_solution",
+    "BASIS_MARGIN",
+    "BLOCK_FIELDS",
+    "DEFAULT_FIELDS",
+    "BlockSweep",
+    "ContourPath",
+    "EdgeCrossing",
+    "Elasticities",
+    "FESensitivities",
+    "IsoGrid",
+    "ModulusStudy",
+    "ReanalysisBasis",
+    "RegenerationSweep",
+    "SweepPoint",
+    "SweepResult",
+    "TradeEvaluator",
+    "add_sweep_parser",
+    "block_sweep",
+    "design_sweep",
+    "edge_crossings",
+    "elasticities",
+    "fe_rms_gradient",
+    "fe_sensitivities",
+    "follow_contour",
+    "isoperformance_grid",
+    "modulus_study",
+    "reanalysis_basis",
+    "reanalyze",
+    "reduced_basis",
+    "reduced_modes",
+    "required_margin",
+    "requirement",
+    "scaled",
+    "structural_solution",
+    "swing_summary",
+    "taper_design",
+    "taper_sweep",
+    "with_solution",
 ]  # fmt: skip
