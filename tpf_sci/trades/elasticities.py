@@ -68,12 +68,13 @@ class Elasticities:
 
 
 def elasticities(
-    model, variant: str, fields: Sequence[str] = DEFAULT_FIELDS, grid=None
+    model, variant: str, fields: Sequence[str] = DEFAULT_FIELDS, grid=None, sens=None
 ) -> Elasticities:
     """Analytic elasticities of every output of ``variant`` (module notes).
 
     ``model`` is a `tpf_sci.simulation.TPFModel`; a block field the variant lacks (the isolator
-    in ``OL``) has elasticity 0.
+    in ``OL``) has elasticity 0. ``sens``: `fe_sensitivities` of ``model`` already computed for
+    exactly the structural fields, in their order (they cost most of the time).
 
     Raises
     ------
@@ -91,7 +92,11 @@ def elasticities(
     columns: dict[str, np.ndarray] = {}
     rms, names = None, None
     if structural:
-        grad = fe_rms_gradient(model, variant, fe_sensitivities(model, structural), grid)
+        if sens is None:
+            sens = fe_sensitivities(model, structural)
+        elif tuple(sens.fields) != tuple(structural):
+            raise DesignError(f"sens holds {list(sens.fields)}, the fields need {structural}")
+        grad = fe_rms_gradient(model, variant, sens, grid)
         rms, names = grad.rms, grad.output_names
         for k, f in enumerate(structural):
             columns[f] = grad.d_rms[:, k] / grad.rms
