@@ -80,8 +80,9 @@ def test_fast_path_equals_python_control(result, name):
 
     python-control's ``frequency_response`` (slycot tb05ad) on these 60-102-state loops is
     less accurate than a direct solve of the same A, B, C, D once the isolator and optical-control
-    filters are in (measured: 1.3e-7 from the dense solve; on CL_ACS all three agree to 1e-11),
-    so the dense solve is the 1e-9 oracle and python-control is checked to its own accuracy.
+    filters are in (measured 2.8e-7 to 8.5e-7 from the dense solve over five fresh FE solves,
+    once above 1e-6 in a suite run; on CL_ACS all three agree to 1e-11), so the dense solve is
+    the 1e-9 oracle and python-control is checked to its own accuracy (1e-5).
     """
     diagram = with_disturbance_input(result.model.variant(name))
     sys = diagram.to_statespace()
@@ -92,7 +93,7 @@ def test_fast_path_equals_python_control(result, name):
                                               sys.B[:, :6]) for fk in f])  # fmt: skip
     python_control = np.moveaxis(ct.frequency_response(sys[:, :6], 2 * np.pi * f).frdata, -1, 0)
     assert _relative_error(ours, dense) < 1e-9
-    assert _relative_error(ours, python_control) < 1e-6
+    assert _relative_error(ours, python_control) < 1e-5, _relative_error(dense, python_control)
 
 
 def test_unknown_variant_is_refused_before_any_work():
