@@ -34,6 +34,9 @@ from models.structure.model import FEModel
 
 __all__ = ["RIGID_TOL_HZ", "SIGMA_DEFAULT", "Modes", "solve_modes"]
 
+#: Seed of the Lanczos start vector: the same model gives bit-identical modes run to run.
+START_SEED = 0
+
 #: Shift of the shift-invert solve, rad^2/s^2: -(2 pi 0.1 Hz)^2.
 SIGMA_DEFAULT = -((2 * np.pi * 0.1) ** 2)
 #: Modes with |f| below this are rigid-body modes, Hz.
@@ -156,7 +159,10 @@ def _nearest(Kr, Mr, shift: float, k: int, factors: dict) -> tuple[np.ndarray, n
             ) from exc
     lu = factors[shift]
     opinv = spla.LinearOperator((n, n), matvec=lu.solve, dtype=float)
-    lam, v = spla.eigsh(Kr, k=k, M=Mr, sigma=shift, which="LM", OPinv=opinv)
+    # a seeded random start (ARPACK's default is unseeded): reproducible solves, and no
+    # symmetry class left out as a structured start vector such as all ones could
+    v0 = np.random.default_rng(START_SEED).standard_normal(n)
+    lam, v = spla.eigsh(Kr, k=k, M=Mr, sigma=shift, which="LM", OPinv=opinv, v0=v0)
     order = np.argsort(lam)
     return lam[order], v[:, order]
 

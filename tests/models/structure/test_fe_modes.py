@@ -61,6 +61,14 @@ def test_sparse_and_dense_solvers_agree(window):
     np.testing.assert_allclose(overlap[simple], 1.0, atol=1e-8)
 
 
+def test_sparse_solves_are_reproducible():
+    """The Lanczos start is seeded: two solves (slicing included) give identical modes."""
+    model = _frame()
+    a, b = (solve_modes(model, 400.0, solver="sparse", window_modes=12) for _ in range(2))
+    np.testing.assert_array_equal(a.frequencies_hz, b.frequencies_hz)
+    np.testing.assert_array_equal(a.shapes, b.shapes)
+
+
 def test_cutoff_and_constrained_dofs_zero():
     model = beam_line(10, 2.0)
     model.add_spc(1, "123456")
