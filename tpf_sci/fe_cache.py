@@ -142,11 +142,14 @@ def solve_spacecraft(
     options: StructureOptions | None = None,
     beam_mass: str = "consistent",
     shell_mass: str = "consistent",
+    solver: str = "auto",
 ) -> FESolution:
-    """Build the spacecraft and solve its modes up to ``constants.f_max_hz`` (no cache)."""
+    """Build the spacecraft and solve its modes up to ``constants.f_max_hz`` (no cache);
+    ``solver`` as in `models.structure.solve_modes`."""
     options = options or StructureOptions()
     sc = build_spacecraft(design, constants, options)
-    modes = solve_modes(sc.model, constants.f_max_hz, beam_mass=beam_mass, shell_mass=shell_mass)
+    modes = solve_modes(sc.model, constants.f_max_hz, beam_mass=beam_mass, shell_mass=shell_mass,
+                        solver=solver)  # fmt: skip
     props = mass_properties(sc.model, beam_mass=beam_mass, shell_mass=shell_mass)
     rows = np.array([modes.at(nid) for nid in sc.critical_nodes.values()])
     return FESolution(

@@ -33,7 +33,7 @@ from blocks.spectra import check_frequencies
 from models.structure.eigen import Modes
 from models.structure.modal import expand_points, modal_damping, modal_transfer, mode_rows
 
-__all__ = ["FORCE_LABELS", "MOTION_LABELS", "ModalPlant", "modal_plant"]
+__all__ = ["FORCE_LABELS", "MOTION_LABELS", "ModalPlant"]
 
 MOTION_LABELS = ("x", "y", "z", "rx", "ry", "rz")
 MOTION_UNITS = ("m", "m", "m", "rad", "rad", "rad")
@@ -154,14 +154,3 @@ class ModalPlant(Block):
         g = modal_transfer(self.omega, self.zeta, f)
         dg = -2j * self.omega[None, :] * (2 * np.pi * f)[:, None] * g**2
         return np.einsum("ok,fk,ik->foi", self.phi_out, dg, self.phi_in, optimize=True)
-
-
-def modal_plant(
-    name: str,
-    modes: Modes,
-    input_nodes: Mapping[str, NodeSpec],
-    output_nodes: Mapping[str, NodeSpec],
-    damping: float | Sequence[float],
-) -> ModalPlant:
-    """Build a `ModalPlant` (see its docstring for the conventions)."""
-    return ModalPlant(name, modes, input_nodes, output_nodes, damping)

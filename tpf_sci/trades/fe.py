@@ -31,7 +31,7 @@ from blocks import Diagram, FrequencyGrid
 from blocks.performance import PerformanceResult, analyze
 from blocks.sensitivity import GradientResult
 from models.control import AttitudeController
-from models.structure import Modes, assemble, mass_properties, reduce, solve_modes
+from models.structure import Modes, assemble, mass_properties, reduce
 from models.structure.modal import modal_transfer
 from models.structure.plant import ModalPlant
 from models.structure.reduced import ReducedBasis
@@ -42,7 +42,7 @@ from models.structure.sensitivity import (
     modal_sensitivities,
 )
 from tpf_sci.design import ConstantsVector, DesignError, DesignVector
-from tpf_sci.fe_cache import FESolution, cache_key, fe_solution
+from tpf_sci.fe_cache import fe_solution, solve_spacecraft
 from tpf_sci.layout import CRITICAL_NODES
 from tpf_sci.spacecraft import StructureOptions, build_spacecraft
 
@@ -210,12 +210,7 @@ def structural_solution(
     ``solve_modes(solver=...)`` (``"dense"``: LAPACK, exact to rounding, small models only)."""
     if solver is None:
         return fe_solution(design, constants, options, cache_dir)
-    sc = build_spacecraft(design, constants, options)
-    modes = solve_modes(sc.model, constants.f_max_hz, solver=solver)
-    props = mass_properties(sc.model)
-    rows = np.array([modes.at(nid) for nid in sc.critical_nodes.values()])
-    return FESolution(cache_key(design, constants, options), modes, sc.critical_nodes, rows,
-                      props.mass, np.asarray(props.center), np.asarray(props.inertia))  # fmt: skip
+    return solve_spacecraft(design, constants, options, solver=solver)
 
 
 def with_solution(model, solution):

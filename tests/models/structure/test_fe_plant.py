@@ -8,7 +8,7 @@ import pytest
 from fe_helpers import beam_line
 
 from models.structure import solve_modes
-from models.structure.plant import ModalPlant, modal_plant
+from models.structure.plant import ModalPlant
 
 
 @pytest.fixture(scope="module")
@@ -68,10 +68,10 @@ def test_damping_derivative_and_rebuild(plant, modes):
     ) / (2 * h)
     analytic = plant.response_derivative(f, "zeta")
     np.testing.assert_allclose(analytic, numeric, rtol=1e-5, atol=1e-6 * np.abs(analytic).max())
-    per_mode = modal_plant("p2", modes, {"u": 1}, {"y": 9}, np.full(modes.n_modes, 0.02))
+    per_mode = ModalPlant("p2", modes, {"u": 1}, {"y": 9}, np.full(modes.n_modes, 0.02))
     assert per_mode.parameters == {}
     np.testing.assert_allclose(per_mode.damping_ratios, 0.02)
     with pytest.raises(ValueError, match="damping"):
-        modal_plant("p3", modes, {"u": 1}, {"y": 9}, [0.01, 0.02])
+        ModalPlant("p3", modes, {"u": 1}, {"y": 9}, [0.01, 0.02])
     with pytest.raises(ValueError, match="node 77"):
-        modal_plant("p4", modes, {"u": 77}, {"y": 9}, 0.01)
+        ModalPlant("p4", modes, {"u": 77}, {"y": 9}, 0.01)
