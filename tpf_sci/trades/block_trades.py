@@ -21,6 +21,7 @@ from tpf_sci.design import DesignError
 
 __all__ = [
     "BLOCK_FIELDS",
+    "FIELD_BLOCKS",
     "ContourPath",
     "IsoGrid",
     "SweepResult",
@@ -31,8 +32,9 @@ __all__ = [
     "requirement",
 ]
 
-#: Design fields available as block-parameter trades.
-BLOCK_FIELDS = ("isolator_corner_hz", "oc_bandwidth_hz")
+#: Design fields available as block-parameter trades, and the block each acts on.
+FIELD_BLOCKS = {"isolator_corner_hz": "iso", "oc_bandwidth_hz": "oc"}
+BLOCK_FIELDS = tuple(FIELD_BLOCKS)
 
 
 def requirement(constants, output: str) -> float:
@@ -43,16 +45,16 @@ def requirement(constants, output: str) -> float:
 
 
 def _block_params(model, field: str, variant_blocks: Sequence[str]) -> list[str]:
-    if field == "isolator_corner_hz":
-        params = ["iso.corner_hz"]
-    elif field == "oc_bandwidth_hz":
-        params = ["oc.bandwidth_hz"]
-        if model.options.integrated.sensor_noise_corner_hz is None and "sn" in variant_blocks:
-            params.append("sn.corner_hz")
-    else:
+    if field not in FIELD_BLOCKS:
         raise DesignError(f"{field!r} is not a block-parameter trade; choose from {BLOCK_FIELDS}")
-    if params[0].split(".")[0] not in variant_blocks:
-        raise DesignError(f"field {field!r} needs block {params[0].split('.')[0]!r} in the variant")
+    block = FIELD_BLOCKS[field]
+    if block not in variant_blocks:
+        raise DesignError(f"field {field!r} needs block {block!r} in the variant")
+    if field == "isolator_corner_hz":
+        return ["iso.corner_hz"]
+    params = ["oc.bandwidth_hz"]
+    if model.options.integrated.sensor_noise_corner_hz is None and "sn" in variant_blocks:
+        params.append("sn.corner_hz")
     return params
 
 

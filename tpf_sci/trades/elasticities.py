@@ -19,13 +19,11 @@ import numpy as np
 from tpf_sci.design import DesignError
 from tpf_sci.integrated import OUTPUTS
 from tpf_sci.report import UNITS, metric
-from tpf_sci.trades.block_trades import BLOCK_FIELDS, TradeEvaluator
+from tpf_sci.trades.block_trades import BLOCK_FIELDS, FIELD_BLOCKS, TradeEvaluator
 from tpf_sci.trades.fe import fe_rms_gradient, fe_sensitivities
 
-__all__ = ["DEFAULT_FIELDS", "FIELD_BLOCKS", "Elasticities", "elasticities"]
+__all__ = ["DEFAULT_FIELDS", "Elasticities", "elasticities"]
 
-#: The block each block field acts on.
-FIELD_BLOCKS = {"isolator_corner_hz": "iso", "oc_bandwidth_hz": "oc"}
 #: The fields of the default table: both block trades and the thesis's structural parameters.
 DEFAULT_FIELDS = (*BLOCK_FIELDS, "truss_modulus", "truss_density", "element_radius",
                   "mirror_modulus")  # fmt: skip
