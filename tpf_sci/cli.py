@@ -46,6 +46,13 @@ def _progress(enabled: bool) -> Callable[[str], None] | None:
     return say
 
 
+def _positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
 def _vectors(args: argparse.Namespace) -> tuple[DesignVector, ConstantsVector]:
     if args.design is None:
         return DesignVector(), ConstantsVector()
@@ -215,7 +222,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("variant", help="model name, e.g. OL or CL_ISO_ACS_SN_OC")
     p.add_argument("--outputs", nargs="+", metavar="NAME", help="default OPD12 DWTx12 DBSx12")
     p.add_argument("--by", choices=("node", "axis", "column"), default="node")
-    p.add_argument("--top", type=int, default=5, help="shares listed per output")
+    p.add_argument("--top", type=_positive_int, default=5, help="shares listed per output")
     p.add_argument("--json", action="store_true")
     from tpf_sci.trades import DEFAULT_FIELDS
 

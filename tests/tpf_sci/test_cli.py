@@ -51,3 +51,10 @@ def test_entry_point_usage_error_exits_nonzero():
                           capture_output=True, text=True)  # fmt: skip
     assert proc.returncode == 2
     assert "invalid choice" in proc.stderr
+
+
+def test_contributions_top_must_be_positive(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["contributions", "OL", "--top", "0"])
+    assert exc.value.code == 2
+    assert "--top: must be >= 1, got 0" in capsys.readouterr().err
