@@ -26,11 +26,11 @@ import time
 import numpy as np
 
 from blocks.performance import analyze
-from tpf_sci.design import ConstantsVector, DesignVector
-from tpf_sci.explore import Explorer
-from tpf_sci.integrated import OUTPUTS, select_variant
-from tpf_sci.presets import small_model
-from tpf_sci.simulation import build_model, run_simulation
+from tpf_sci.design.vector import ConstantsVector, DesignVector
+from tpf_sci.model.integrated import OUTPUTS, select_variant
+from tpf_sci.model.presets import small_model
+from tpf_sci.model.simulation import build_model, run_simulation
+from tpf_sci.studies.explore import Explorer
 
 VARIANT = "CL_ISO_ACS_SN_OC"
 #: Two values per field, alternated.

@@ -23,8 +23,8 @@ from collections.abc import Callable
 import numpy as np
 
 from models.structure import Modes, assemble, mass_properties, reduce, solve_modes
-from tpf_sci.design import ConstantsVector, DesignVector
-from tpf_sci.spacecraft import build_spacecraft, mode_table
+from tpf_sci.design.vector import ConstantsVector, DesignVector
+from tpf_sci.structure.spacecraft import build_spacecraft, mode_table
 
 THESIS_MASS = {
     "truss": 585.0,

@@ -21,9 +21,9 @@ import numpy as np
 
 from blocks.lyapunov import lyapunov_rms
 from blocks.performance import analyze_variants
-from tpf_sci.design import ConstantsVector, DesignVector
-from tpf_sci.integrated import MODEL_NAMES
-from tpf_sci.simulation import SimulationOptions, build_model
+from tpf_sci.design.vector import ConstantsVector, DesignVector
+from tpf_sci.model.integrated import MODEL_NAMES
+from tpf_sci.model.simulation import SimulationOptions, build_model
 
 
 def main() -> None:

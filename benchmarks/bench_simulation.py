@@ -19,9 +19,9 @@ import control as ct
 import numpy as np
 
 from blocks.frequency import frequency_response
-from tpf_sci.design import ConstantsVector
-from tpf_sci.integrated import with_disturbance_input
-from tpf_sci.simulation import run_simulation
+from tpf_sci.design.vector import ConstantsVector
+from tpf_sci.model.integrated import with_disturbance_input
+from tpf_sci.model.simulation import run_simulation
 
 
 def main() -> None:

@@ -1,6 +1,6 @@
 """Benchmark: study throughput serial vs 2 local workers; Monte Carlo vs first-order agreement.
 
-The study is the TPF uncertainty Monte Carlo (`tpf_sci.uncertainty`): modal damping
+The study is the TPF uncertainty Monte Carlo (`tpf_sci.studies.uncertainty`): modal damping
 (log-normal about nominal, sigma 0.2) and sensor-noise level (uniform 0.5-1.5) -> RMS of the 15
 outputs of CL_ISO_ACS_SN_OC. The same samples (same seed) run on the serial backend, on 2 local
 processes and on a 2-worker Dask LocalCluster; the results must be identical, and the
@@ -32,10 +32,10 @@ import numpy as np  # noqa: E402
 
 from blocks.execution import DaskBackend, ProcessBackend, SerialBackend  # noqa: E402
 from blocks.uncertainty import LogNormal, Uniform, first_order, monte_carlo  # noqa: E402
-from tpf_sci.design import ConstantsVector, DesignVector  # noqa: E402
-from tpf_sci.integrated import OUTPUTS  # noqa: E402
-from tpf_sci.simulation import SimulationOptions, build_model  # noqa: E402
-from tpf_sci.uncertainty import TPFUncertaintyModel, model_fingerprint  # noqa: E402
+from tpf_sci.design.vector import ConstantsVector, DesignVector  # noqa: E402
+from tpf_sci.model.integrated import OUTPUTS  # noqa: E402
+from tpf_sci.model.simulation import SimulationOptions, build_model  # noqa: E402
+from tpf_sci.studies.uncertainty import TPFUncertaintyModel, model_fingerprint  # noqa: E402
 
 
 def small_model(cache: str | None):

@@ -7,7 +7,7 @@ the load average:
    (cold with ``--cold``: an empty temporary cache) and second call (cached);
 2. per point (CPU, best of 3): the reduced eigensolve alone, and one whole point (eigensolve,
    plant/ACS, grid, analysis of the variant) on its own grid with its spectra evaluated (the
-   previous method) and on the study's shared lattice (`tpf_sci.lattice`, the default);
+   previous method) and on the study's shared lattice (`tpf_sci.studies.lattice`, the default);
 3. the N-point modulus study (default 1000 over 0.8-1.2) on ``--backend`` (default processes:2);
 4. with ``--check K`` (default 5): accuracy against full re-solves (new FE solve, own grid) at K
    scale factors across the range: flexible-mode frequencies and the 15 RMS (max relative);
@@ -34,19 +34,19 @@ import numpy as np
 from blocks.execution import make_backend
 from blocks.performance import analyze
 from blocks.uncertainty import LogNormal, Uniform
-from tpf_sci.design import ConstantsVector, DesignVector
-from tpf_sci.integrated import OUTPUTS
-from tpf_sci.presets import small_model
-from tpf_sci.simulation import build_model, run_simulation
-from tpf_sci.trades import reduced_modes, scaled
-from tpf_sci.trades.fe import plant_modes, structural_solution
-from tpf_sci.trades.modulus_points import (
+from tpf_sci.design.vector import ConstantsVector, DesignVector
+from tpf_sci.model.integrated import OUTPUTS
+from tpf_sci.model.presets import small_model
+from tpf_sci.model.simulation import build_model, run_simulation
+from tpf_sci.studies.trades import reduced_modes, scaled
+from tpf_sci.studies.trades.fe import plant_modes, structural_solution
+from tpf_sci.studies.trades.modulus_points import (
     ModulusData,
     ModulusPoint,
     study_lattice,
     variant_modulus_study,
 )
-from tpf_sci.uncertainty import ReanalysisData, TPFUncertaintyModel, run_uncertainty
+from tpf_sci.studies.uncertainty import ReanalysisData, TPFUncertaintyModel, run_uncertainty
 
 VARIANT = "CL_ISO_ACS_SN_OC"
 

@@ -31,8 +31,8 @@ import numpy as np
 from blocks.freqgrid import frequency_grid
 from blocks.performance import analyze, analyze_variants
 from blocks.stability import StabilityChecker
-from tpf_sci.integrated import MODEL_NAMES
-from tpf_sci.simulation import build_model
+from tpf_sci.model.integrated import MODEL_NAMES
+from tpf_sci.model.simulation import build_model
 
 CLI = Path(sys.executable).with_name("tpf-sci")
 

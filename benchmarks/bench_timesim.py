@@ -24,10 +24,10 @@ import numpy as np
 from blocks.assembly import assemble
 from blocks.timesim import discretize
 from models.disturbances.timehistory import SpeedProfile, harmonic_forces
-from tpf_sci.design import ConstantsVector, DesignVector
-from tpf_sci.integrated import with_disturbance_input
-from tpf_sci.simulation import build_model
-from tpf_sci.timedomain import DEFAULT_STEPS_PER_CYCLE, wheel_assembly
+from tpf_sci.analysis.timedomain import DEFAULT_STEPS_PER_CYCLE, wheel_assembly
+from tpf_sci.design.vector import ConstantsVector, DesignVector
+from tpf_sci.model.integrated import with_disturbance_input
+from tpf_sci.model.simulation import build_model
 
 
 def _timed(func):

@@ -21,11 +21,11 @@ from pathlib import Path
 
 import numpy as np
 
-from tpf_sci.design import ConstantsVector, DesignVector
-from tpf_sci.presets import small_model
-from tpf_sci.simulation import build_model, run_simulation
-from tpf_sci.trades import TradeEvaluator, reanalysis_basis, reduced_modes, scaled
-from tpf_sci.trades.fe import structural_solution
+from tpf_sci.design.vector import ConstantsVector, DesignVector
+from tpf_sci.model.presets import small_model
+from tpf_sci.model.simulation import build_model, run_simulation
+from tpf_sci.studies.trades import TradeEvaluator, reanalysis_basis, reduced_modes, scaled
+from tpf_sci.studies.trades.fe import structural_solution
 
 VARIANT = "CL_ISO_ACS_SN_OC"
 
@@ -109,7 +109,7 @@ def main() -> None:
 def modulus(model, n: int, ppb: float, out: str | None) -> None:
     """The chapter-8 study on the reduced basis, with its grid-convergence summary."""
     from blocks.freqgrid import frequency_grid
-    from tpf_sci.trades import edge_crossings, modulus_study, swing_summary
+    from tpf_sci.studies.trades import edge_crossings, modulus_study, swing_summary
 
     t = time.perf_counter()
     basis = reanalysis_basis(model, ["truss_modulus"])
@@ -136,7 +136,7 @@ def modulus(model, n: int, ppb: float, out: str | None) -> None:
     )
     crossings = edge_crossings(study, model.full.block("rwa").spectrum.breakpoints)
     if out:
-        from tpf_sci.trades.plots import plot_modulus_study
+        from tpf_sci.studies.trades.plots import plot_modulus_study
 
         plot_modulus_study(study.scales, study.rms, crossings=crossings).savefig(
             Path(out).with_suffix(".png"), dpi=120

@@ -83,7 +83,7 @@ shutil.rmtree(HERE / "_autosummary", ignore_errors=True)
 # The gap text, from the code that prints it under Table 7.4.
 _GENERATED = HERE / "_generated"
 _GENERATED.mkdir(exist_ok=True)
-from tpf_sci.report import GAP_CAUSES  # noqa: E402
+from tpf_sci.analysis.report import GAP_CAUSES  # noqa: E402
 
 (_GENERATED / "gap_causes.md").write_text(
     "\n".join(line if line.startswith("*") else line + "\n" for line in GAP_CAUSES) + "\n"

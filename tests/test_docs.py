@@ -43,7 +43,9 @@ def _check_site(out: Path) -> None:
     for page in PAGES:
         assert (out / f"{page}.html").is_file(), page
     gap = (out / "gap.html").read_text()
-    assert "relay optics" in gap  # the report's own text on the gap (tpf_sci.report.GAP_CAUSES)
+    assert (
+        "relay optics" in gap
+    )  # the report's own text on the gap (tpf_sci.analysis.report.GAP_CAUSES)
     api = (out / "_autosummary" / "blocks.freqgrid.html").read_text()
     assert "GridSizeError" in api and "Parameters" in api  # numpydoc sections rendered
     assert (out / "notebooks" / "ch7_performance.html").is_file()
@@ -57,5 +59,5 @@ def test_docs_fast_build(tmp_path):
 def test_docs_full_build(tmp_path):
     out = _build(tmp_path, fast=False)
     _check_site(out)
-    assert (out / "_autosummary" / "tpf_sci.validity.html").is_file()
+    assert (out / "_autosummary" / "tpf_sci.design.validity.html").is_file()
     assert (out / "_modules").is_dir()  # source pages

@@ -14,7 +14,8 @@ HEAVY = ("matplotlib", "control", "dask", "distributed", "tqdm")
     [
         "blocks, blocks.studies, blocks.sweep",
         "models.disturbances, models.structure, models.optics, models.filters, models.control",
-        "tpf_sci.simulation, tpf_sci.cmatrix_cache, tpf_sci.trades, tpf_sci.uncertainty",
+        "tpf_sci.model.simulation, tpf_sci.optics.cmatrix_cache, tpf_sci.studies.trades, "
+        "tpf_sci.studies.uncertainty",
     ],
 )
 def test_library_imports_load_no_heavy_packages(modules):

@@ -3,7 +3,7 @@ rewriting the stored files (they carry the full-size outputs of ``make notebooks
 
 Each notebook runs in a fresh kernel of this interpreter (a kernelspec resolved from
 ``sys.executable`` is written to a temporary Jupyter path, so no installed kernel is needed), with
-``TPF_SCI_FAST=1`` (`tpf_sci.presets`), the working directory and the FE cache in a temporary
+``TPF_SCI_FAST=1`` (`tpf_sci.model.presets`), the working directory and the FE cache in a temporary
 directory, and the Agg matplotlib backend. A failing cell fails the test named after its notebook.
 """
 
@@ -17,9 +17,9 @@ import pytest
 from ipykernel.kernelspec import write_kernel_spec
 from nbclient import NotebookClient
 
-from tpf_sci.design import ConstantsVector
-from tpf_sci.presets import FAST_ENV, fast_mode, notebook_constants, notebook_options
-from tpf_sci.simulation import SimulationOptions
+from tpf_sci.design.vector import ConstantsVector
+from tpf_sci.model.presets import FAST_ENV, fast_mode, notebook_constants, notebook_options
+from tpf_sci.model.simulation import SimulationOptions
 
 NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("*.ipynb"))
 KERNEL = "tpf-sci-test"

@@ -1,8 +1,8 @@
 """Where the caches live and how their ``.npz`` files are written and read.
 
-Shared by the FE solution cache (`tpf_sci.fe_cache`) and the Cmatrix cache
-(`tpf_sci.cmatrix_cache`). Files hold numpy arrays only: written with `numpy.savez` to a uniquely
-named temporary file in the target directory and moved into place with `os.replace`
+Shared by the FE solution cache (`tpf_sci.structure.fe_cache`) and the Cmatrix cache
+(`tpf_sci.optics.cmatrix_cache`). Files hold numpy arrays only: written with `numpy.savez` to a
+uniquely named temporary file in the target directory and moved into place with `os.replace`
 (`blocks.atomic.write_atomic`: atomic, so a reader never sees a partial file), read with
 ``allow_pickle=False``.
 

@@ -6,7 +6,7 @@ in `models.dof`, since the subsystem models use them too):
 * the 15 performance outputs (thesis eqs. 4.39-4.53) and their metric ``OPD``, ``DWT``, ``DBS``;
 * SI unit of each metric (m, rad, m) and the report unit with its factor from SI (nm, nrad, um);
 * the RMS requirements (thesis Table 4.1) and the sensor-noise levels (half of them, thesis 5.2),
-  read from a `tpf_sci.design.ConstantsVector`.
+  read from a `tpf_sci.design.vector.ConstantsVector`.
 
 Standard library only, so that the command line can check names before it loads numpy.
 """
@@ -16,7 +16,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from tpf_sci.design import ConstantsVector
+    from tpf_sci.design.vector import ConstantsVector
 
 __all__ = [
     "METRICS",

@@ -4,10 +4,10 @@ For every block of the diagram (thesis Fig. 1-7): the design and constants field
 of them change the finite-element model (structural), its variant token if it is optional, and
 the block parameters a design field sets (its block trades; a field may set parameters of two
 blocks: the sensor-noise corner follows the optical-control bandwidth). The variant names
-(`tpf_sci.variants`), the FE cache key (`tpf_sci.fe_cache.NON_STRUCTURAL_FIELDS`) and the block
-trades and elasticities (`tpf_sci.trades.block_trades.FIELD_BLOCKS`, `field_parameters`) read
-it; added sources and filters declare the same in `tpf_sci.sources`. Standard library only (the
-command line reads the variant tokens before it loads numpy).
+(`tpf_sci.model.variants`), the FE cache key (`tpf_sci.structure.fe_cache.NON_STRUCTURAL_FIELDS`)
+and the block trades and elasticities (`tpf_sci.studies.trades.block_trades.FIELD_BLOCKS`,
+`field_parameters`) read it; added sources and filters declare the same in `tpf_sci.model.sources`.
+Standard library only (the command line reads the variant tokens before it loads numpy).
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ class BlockSpec:
         Design field -> the block's parameters it sets (its block trades).
     tied : bool
         The trades follow a field of another block only while the model ties them
-        (`tpf_sci.integrated.IntegratedOptions.sensor_noise_corner_hz` None).
+        (`tpf_sci.model.integrated.IntegratedOptions.sensor_noise_corner_hz` None).
     """
 
     name: str

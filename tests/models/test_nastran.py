@@ -413,9 +413,9 @@ def test_conm2_inertia_sign_convention():
 
 
 def test_nominal_tpf_deck_round_trip(tmp_path):
-    from tpf_sci.design import ConstantsVector, DesignVector
-    from tpf_sci.nastran_cli import write_nominal_deck
-    from tpf_sci.spacecraft import build_spacecraft
+    from tpf_sci.cli.nastran import write_nominal_deck
+    from tpf_sci.design.vector import ConstantsVector, DesignVector
+    from tpf_sci.structure.spacecraft import build_spacecraft
 
     path = write_nominal_deck(tmp_path / "tpf.dat")
     assert [p.name for p in tmp_path.iterdir()] == ["tpf.dat"]  # atomic: no temp file left

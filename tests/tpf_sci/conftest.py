@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 
 from models.structure import solve_modes
-from tpf_sci.design import ConstantsVector, DesignVector
-from tpf_sci.spacecraft import Spacecraft, build_spacecraft
+from tpf_sci.design.vector import ConstantsVector, DesignVector
+from tpf_sci.structure.spacecraft import Spacecraft, build_spacecraft
 
 #: Cutoff of the shared modal solution, Hz: enough for thesis Table 7.1 (modes 7-12) and fast;
 #: the full 278 Hz solution is exercised by benchmarks/bench_fe_tpf.py and the slow tests.

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from models.structure import Modes
-from tpf_sci import basis_cache
-from tpf_sci.presets import small_model
-from tpf_sci.simulation import build_model
-from tpf_sci.trades import fe, reanalysis_basis, reduced_modes
+from tpf_sci.model.presets import small_model
+from tpf_sci.model.simulation import build_model
+from tpf_sci.studies import basis_cache
+from tpf_sci.studies.trades import fe, reanalysis_basis, reduced_modes
 
 DESIGN, CONSTANTS = small_model()
 FIELDS = ["truss_modulus"]

@@ -5,7 +5,7 @@ import sys
 
 import pytest
 
-from tpf_sci.cli import main
+from tpf_sci.cli.main import main
 
 
 def _run(args, capsys):
@@ -48,7 +48,7 @@ def test_missing_design_file(capsys):
 
 def test_entry_point_usage_error_exits_nonzero():
     proc = subprocess.run(
-        [sys.executable, "-m", "tpf_sci.cli", "bogus-command"], capture_output=True, text=True
+        [sys.executable, "-m", "tpf_sci.cli.main", "bogus-command"], capture_output=True, text=True
     )
     assert proc.returncode == 2
     assert "invalid choice" in proc.stderr
@@ -64,7 +64,7 @@ def test_contributions_top_must_be_positive(capsys):
 #: Runs the parser on --help and on usage errors, then prints the heavy packages it loaded.
 _LIGHT_SCRIPT = """
 import sys
-from tpf_sci.cli import main
+from tpf_sci.cli.main import main
 
 for argv in (["--help"], ["sweep", "--help"], ["uncertainty", "--help"], ["table", "--bogus"],
              ["table", "--variants", "CL_FOO"], ["uncertainty", "--variant", "CL_FOO"],

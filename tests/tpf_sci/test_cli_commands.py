@@ -18,11 +18,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tpf_sci import cli
-from tpf_sci.cli import main
-from tpf_sci.cmatrix import Cmatrix
-from tpf_sci.design import save_design
-from tpf_sci.presets import small_model
+from tpf_sci.cli import main as cli
+from tpf_sci.cli.main import main
+from tpf_sci.design.vector import save_design
+from tpf_sci.model.presets import small_model
+from tpf_sci.optics.cmatrix import Cmatrix
 
 HERE = Path(__file__).parent
 #: Minimal arguments of each command (file outputs get a path in the test's tmp_path).
@@ -240,7 +240,7 @@ def test_report_variants(setup, tmp_path, capsys, monkeypatch):
     """``report --variants`` limits Table 7.4 to those variants (figures stubbed: their own
     tests render them)."""
     common, _ = setup
-    monkeypatch.setattr("tpf_sci.figures.write_figures", lambda result, out, progress: [])
+    monkeypatch.setattr("tpf_sci.analysis.figures.write_figures", lambda result, out, progress: [])
     out = tmp_path / "rep"
     status, text, _ = _run(["report", "--out", str(out), "--variants", "OL", "--quiet", *common],
                            capsys)  # fmt: skip
@@ -282,7 +282,7 @@ def test_uncertainty_options_reach_the_study(setup, tmp_path, capsys, monkeypatc
         seen.update(kw, dists=dists, n=n)
         return _Report()
 
-    monkeypatch.setattr("tpf_sci.uncertainty.run_uncertainty", fake)
+    monkeypatch.setattr("tpf_sci.studies.uncertainty.run_uncertainty", fake)
     store = tmp_path / "store"
     argv = ["uncertainty", "--param", "truss_modulus=normal:7e10,1e9", "--variant", "OL",
             "--samples", "5", "--seed", "3", "--method", "lhs", "--backend", "serial",
@@ -341,7 +341,7 @@ def test_simulate_options(setup, tmp_path, capsys, monkeypatch):
         seen["seed"] = seed
         raise ReachedError
 
-    monkeypatch.setattr("tpf_sci.timedomain.simulate_variant", fake)
+    monkeypatch.setattr("tpf_sci.analysis.timedomain.simulate_variant", fake)
     with pytest.raises(ReachedError):
         main(["simulate", "OL", "--profile", "stochastic", "--duration", "0.01", "--seed", "7",
               "--out", str(tmp_path / "noise"), *common])  # fmt: skip

@@ -8,8 +8,8 @@ import time
 
 import pytest
 
-from tpf_sci.cli import main
-from tpf_sci.progress import heartbeat
+from tpf_sci.cli.main import main
+from tpf_sci.cli.progress import heartbeat
 
 
 def _fails_fast(argv, capsys, needle):
@@ -100,7 +100,7 @@ def test_study_progress_is_line_per_step_off_a_terminal(capsys):
 
 
 def test_design_file_with_a_byte_order_mark_is_read(tmp_path):
-    from tpf_sci.design import load_design
+    from tpf_sci.design.vector import load_design
 
     path = tmp_path / "bom.toml"
     path.write_bytes("\ufeff[design]\nisolator_corner_hz = 5.0\n".encode())
@@ -110,8 +110,8 @@ def test_design_file_with_a_byte_order_mark_is_read(tmp_path):
 
 def test_a_corrupt_cache_entry_is_rebuilt_with_a_warning(tmp_path, capsys):
     from tpf_sci.cache import CacheWarning
-    from tpf_sci.cmatrix_cache import cached_cmatrix
-    from tpf_sci.design import ConstantsVector, DesignVector
+    from tpf_sci.design.vector import ConstantsVector, DesignVector
+    from tpf_sci.optics.cmatrix_cache import cached_cmatrix
 
     first = cached_cmatrix(DesignVector(), ConstantsVector(), tmp_path)
     (stored,) = tmp_path.glob("cmatrix_*.npz")

@@ -7,10 +7,10 @@ import pytest
 
 from models.optics import trace
 from models.optics.sensitivity import input_rays
-from tpf_sci.cmatrix import COLUMN_NAMES, Cmatrix, compute_cmatrix
-from tpf_sci.design import ConstantsVector, DesignError, DesignVector
-from tpf_sci.layout import CRITICAL_NODES, aperture_x, critical_points
-from tpf_sci.optical_layout import LayoutOptions, optical_trains
+from tpf_sci.design.layout import CRITICAL_NODES, aperture_x, critical_points
+from tpf_sci.design.vector import ConstantsVector, DesignError, DesignVector
+from tpf_sci.optics.cmatrix import COLUMN_NAMES, Cmatrix, compute_cmatrix
+from tpf_sci.optics.layout import LayoutOptions, optical_trains
 from tpf_sci.vocabulary import OUTPUTS
 
 DESIGN, CONSTANTS = DesignVector(), ConstantsVector()

@@ -8,9 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tpf_sci import cache, cmatrix_cache
-from tpf_sci.cmatrix import Cmatrix, compute_cmatrix
-from tpf_sci.cmatrix_cache import (
+from tpf_sci import cache
+from tpf_sci.design.vector import ConstantsVector, DesignVector
+from tpf_sci.optics import cmatrix_cache
+from tpf_sci.optics.cmatrix import Cmatrix, compute_cmatrix
+from tpf_sci.optics.cmatrix_cache import (
     OPTICAL_CONSTANTS_FIELDS,
     OPTICAL_DESIGN_FIELDS,
     cached_cmatrix,
@@ -18,8 +20,7 @@ from tpf_sci.cmatrix_cache import (
     load_cmatrix,
     save_cmatrix,
 )
-from tpf_sci.design import ConstantsVector, DesignVector
-from tpf_sci.optical_layout import LayoutOptions, optical_trains
+from tpf_sci.optics.layout import LayoutOptions, optical_trains
 from tpf_sci.vocabulary import OUTPUTS
 
 DESIGN, CONSTANTS = DesignVector(), ConstantsVector()

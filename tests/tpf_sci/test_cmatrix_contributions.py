@@ -9,15 +9,15 @@ import numpy as np
 import pytest
 
 from blocks.performance import analyze
-from tpf_sci.cli import main
-from tpf_sci.contributions import (
+from tpf_sci.analysis.contributions import (
     cmatrix_contributions,
     contributions_text,
     drivers_text,
     grouped_shares,
 )
-from tpf_sci.design import ConstantsVector
-from tpf_sci.simulation import build_model
+from tpf_sci.cli.main import main
+from tpf_sci.design.vector import ConstantsVector
+from tpf_sci.model.simulation import build_model
 
 FAST = ConstantsVector(f_max_hz=30.0)
 

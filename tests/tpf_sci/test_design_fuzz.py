@@ -20,7 +20,13 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from tpf_sci.design import ConstantsVector, DesignError, DesignVector, load_design, save_design
+from tpf_sci.design.vector import (
+    ConstantsVector,
+    DesignError,
+    DesignVector,
+    load_design,
+    save_design,
+)
 
 FIELDS = {
     "design": [f.name for f in fields(DesignVector)],

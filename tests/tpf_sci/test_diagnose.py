@@ -1,8 +1,8 @@
-"""Degenerate structures and grids, restated in field names (`tpf_sci.diagnose`).
+"""Degenerate structures and grids, restated in field names (`tpf_sci.design.diagnose`).
 
-The validity ranges (`tpf_sci.validity`) refuse these designs at the command line; trade studies
-and the library call the model directly, where the eigen solver and the grid builder must still
-stop at once and the message must name the fields to change, never the solver's options
+The validity ranges (`tpf_sci.design.validity`) refuse these designs at the command line; trade
+studies and the library call the model directly, where the eigen solver and the grid builder must
+still stop at once and the message must name the fields to change, never the solver's options
 (``n_rigid``, ``zeta_min``, ``max_points``).
 """
 
@@ -14,12 +14,12 @@ import pytest
 
 from blocks.freqgrid import GridSizeError
 from models.structure import DegenerateSpectrumError
-from tpf_sci.cli import main
-from tpf_sci.design import ConstantsVector, DesignError, DesignVector
-from tpf_sci.diagnose import far_from_nominal
-from tpf_sci.fe_cache import solve_spacecraft
-from tpf_sci.presets import small_model
-from tpf_sci.simulation import build_model
+from tpf_sci.cli.main import main
+from tpf_sci.design.diagnose import far_from_nominal
+from tpf_sci.design.vector import ConstantsVector, DesignError, DesignVector
+from tpf_sci.model.presets import small_model
+from tpf_sci.model.simulation import build_model
+from tpf_sci.structure.fe_cache import solve_spacecraft
 
 INTERNAL = ("n_rigid", "zeta_min", "max_points", "rigid_tol", "sigma", "window_modes")
 
@@ -80,7 +80,7 @@ def test_grid_too_large_names_the_damping(tmp_path):
 
 def test_uncertainty_sample_names_its_damping(tmp_path):
     """A Monte Carlo sample of modal_damping that needs a grid too large: the sampled value."""
-    from tpf_sci.uncertainty import TPFUncertaintyModel
+    from tpf_sci.studies.uncertainty import TPFUncertaintyModel
 
     model = build_model(*small_model(), cache_dir=tmp_path)
     with pytest.raises(DesignError, match=r"raise modal_damping \(now 3e-07\)"):

@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 
 from blocks.errors import PerformanceError
-from tpf_sci.design import DesignError
-from tpf_sci.explore import STRUCTURAL_RTOL, Explorer, explore_figure
-from tpf_sci.integrated import OUTPUTS
-from tpf_sci.presets import small_model
-from tpf_sci.simulation import build_model, run_simulation
-from tpf_sci.validity import ValidityError
+from tpf_sci.design.validity import ValidityError
+from tpf_sci.design.vector import DesignError
+from tpf_sci.model.integrated import OUTPUTS
+from tpf_sci.model.presets import small_model
+from tpf_sci.model.simulation import build_model, run_simulation
+from tpf_sci.studies.explore import STRUCTURAL_RTOL, Explorer, explore_figure
 from tpf_sci.vocabulary import requirement
 
 VARIANT = "CL_ISO_ACS_SN_OC"
@@ -164,7 +164,7 @@ def test_widget_callbacks_redraw_with_the_update_numbers(fresh):
 
 def test_without_ipywidgets_the_widget_names_the_extra(fresh, monkeypatch):
     monkeypatch.setitem(sys.modules, "ipywidgets", None)
-    monkeypatch.delitem(sys.modules, "tpf_sci.explore_widget", raising=False)
+    monkeypatch.delitem(sys.modules, "tpf_sci.studies.explore_widget", raising=False)
     with pytest.raises(ImportError, match=r"tpf-sci\[explore\]"):
         fresh.widget()
     assert explore_figure(fresh, contributions=False).axes  # the fallback still draws

@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tpf_sci import fe_cache
-from tpf_sci.design import ConstantsVector, DesignVector
-from tpf_sci.fe_cache import (
+from tpf_sci.design.vector import ConstantsVector, DesignVector
+from tpf_sci.structure import fe_cache
+from tpf_sci.structure.fe_cache import (
     CacheError,
     cache_dir,
     cache_key,
@@ -18,7 +18,7 @@ from tpf_sci.fe_cache import (
     save_solution,
     solve_spacecraft,
 )
-from tpf_sci.spacecraft import StructureOptions
+from tpf_sci.structure.spacecraft import StructureOptions
 
 # a small model (4 bays, res 2, modes to 8 Hz) keeps every solve to about a second
 DESIGN = DesignVector(n_bays=4, element_radius=0.01016, frame_width=1.0, frame_height=1.0)

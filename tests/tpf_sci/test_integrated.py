@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from blocks import SourceBlock, StateSpaceBlock, WhiteSpectrum
-from tpf_sci.integrated import (
+from tpf_sci.design.layout import CRITICAL_NODES
+from tpf_sci.model.integrated import (
     COMPONENTS,
     MODEL_NAMES,
     OUTPUTS,
@@ -17,7 +18,6 @@ from tpf_sci.integrated import (
     select_variant,
     variant_name,
 )
-from tpf_sci.layout import CRITICAL_NODES
 
 
 def _synthetic_plant(n_modes=8, seed=0):

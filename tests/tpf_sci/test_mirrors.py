@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from models.structure import FEModel, Material, mass_properties
-from tpf_sci.design import ConstantsVector, DesignError
-from tpf_sci.mirrors import conic_sag, mirror_mesh, quadrant_grid_points
+from tpf_sci.design.vector import ConstantsVector, DesignError
+from tpf_sci.structure.mirrors import conic_sag, mirror_mesh, quadrant_grid_points
 
 D1, R1, K1 = 3.5, 7.0, -0.9999964
 

@@ -15,20 +15,20 @@ import pytest
 from blocks.execution import ProcessBackend, SerialBackend
 from blocks.freqgrid import frequency_grid
 from blocks.performance import analyze
-from tpf_sci.cli import main
-from tpf_sci.design import DesignError, save_design
-from tpf_sci.integrated import OUTPUTS, select_variant
-from tpf_sci.lattice import GridLattice, LatticeSpectrum, on_lattice
-from tpf_sci.presets import small_model
-from tpf_sci.simulation import build_model, run_simulation
-from tpf_sci.trades import scaled
-from tpf_sci.trades.modulus_points import (
+from tpf_sci.cli.main import main
+from tpf_sci.design.vector import DesignError, save_design
+from tpf_sci.model.integrated import OUTPUTS, select_variant
+from tpf_sci.model.presets import small_model
+from tpf_sci.model.simulation import build_model, run_simulation
+from tpf_sci.studies.lattice import GridLattice, LatticeSpectrum, on_lattice
+from tpf_sci.studies.trades import scaled
+from tpf_sci.studies.trades.modulus_points import (
     ModulusData,
     ModulusPoint,
     study_lattice,
     variant_modulus_study,
 )
-from tpf_sci.uncertainty import ReanalysisData
+from tpf_sci.studies.uncertainty import ReanalysisData
 
 VARIANT = "CL_ISO_ACS_SN_OC"
 DESIGN, CONSTANTS = small_model()
@@ -106,7 +106,7 @@ def test_command_json_csv_progress_and_throughput(tmp_path, cache, capsys):
 #: Usage errors of modulus-study, then the heavy packages loaded.
 _LIGHT_SCRIPT = """
 import sys
-from tpf_sci.cli import main
+from tpf_sci.cli.main import main
 
 for argv in (["modulus-study", "--points", "0"], ["modulus-study", "--range", "1.2", "0.8"],
              ["modulus-study", "--range", "0", "1"], ["modulus-study", "--variant", "CL_FOO"],
@@ -146,12 +146,12 @@ def test_usage_errors_are_one_line_before_the_numerical_stack():
     [
         (
             ["sweep", "truss_modulus", "6e10", "8e10", "3"],
-            "tpf_sci.trades.regeneration.cmd_sweep",
+            "tpf_sci.studies.trades.regeneration.cmd_sweep",
             "sweep: 3 points in",
         ),
         (
             ["uncertainty", "--samples", "7"],
-            "tpf_sci.uncertainty.uncertainty_main",
+            "tpf_sci.studies.uncertainty.uncertainty_main",
             "uncertainty: 7 points in",
         ),
     ],

@@ -8,10 +8,10 @@ import pytest
 
 from models.optics import ApertureMissError, Rays, optical_sensitivities, trace
 from models.optics.sensitivity import beam_metrics, input_rays
-from tpf_sci.design import ConstantsVector, DesignError, DesignVector
-from tpf_sci.layout import aperture_x, critical_points
-from tpf_sci.optical_layout import LayoutOptions, optical_trains
-from tpf_sci.optics_plots import plot_ray_trace
+from tpf_sci.design.layout import aperture_x, critical_points
+from tpf_sci.design.vector import ConstantsVector, DesignError, DesignVector
+from tpf_sci.optics.layout import LayoutOptions, optical_trains
+from tpf_sci.optics.plots import plot_ray_trace
 
 DESIGN, CONSTANTS = DesignVector(), ConstantsVector()
 F1, F2 = DESIGN.primary_roc / 2, DESIGN.secondary_roc / 2

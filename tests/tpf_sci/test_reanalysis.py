@@ -9,10 +9,10 @@ import pytest
 
 from blocks.freqgrid import frequency_grid
 from blocks.performance import analyze
-from tpf_sci.design import DesignError
-from tpf_sci.presets import small_model
-from tpf_sci.simulation import build_model
-from tpf_sci.trades import (
+from tpf_sci.design.vector import DesignError
+from tpf_sci.model.presets import small_model
+from tpf_sci.model.simulation import build_model
+from tpf_sci.studies.trades import (
     ModulusStudy,
     edge_crossings,
     modulus_study,

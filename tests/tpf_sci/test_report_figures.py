@@ -1,7 +1,7 @@
 """What a newcomer reads: the gap to the thesis explained under Table 7.4, signed shares
 explained, thesis bars beside ours, a readable mode shape, Fig. 7-4 limited to the band.
 
-Runs on the small spacecraft of the trade tests (`tpf_sci.presets.small_model`).
+Runs on the small spacecraft of the trade tests (`tpf_sci.model.presets.small_model`).
 """
 
 from __future__ import annotations
@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 from matplotlib.collections import LineCollection
 
-from tpf_sci.figures import fig_cumulative_acs, fig_table_bars
-from tpf_sci.presets import small_model
-from tpf_sci.report import GAP_CAUSES, table_text
-from tpf_sci.simulation import run_simulation
-from tpf_sci.structure_plots import VIEWS, plot_mode_views
+from tpf_sci.analysis.figures import fig_cumulative_acs, fig_table_bars
+from tpf_sci.analysis.report import GAP_CAUSES, table_text
+from tpf_sci.model.presets import small_model
+from tpf_sci.model.simulation import run_simulation
+from tpf_sci.structure.plots import VIEWS, plot_mode_views
 from tpf_sci.thesis import TABLE_7_4, TABLE_7_4_OUTPUTS
 from tpf_sci.vocabulary import report_scale
 

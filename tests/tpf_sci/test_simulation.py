@@ -12,9 +12,9 @@ from blocks.freqgrid import frequency_grid
 from blocks.frequency import frequency_response
 from blocks.performance import analyze
 from blocks.stability import StabilityChecker
-from tpf_sci.design import ConstantsVector
-from tpf_sci.integrated import MODEL_NAMES, OUTPUTS, VariantError, with_disturbance_input
-from tpf_sci.simulation import run_simulation, sensor_noise_levels
+from tpf_sci.design.vector import ConstantsVector
+from tpf_sci.model.integrated import MODEL_NAMES, OUTPUTS, VariantError, with_disturbance_input
+from tpf_sci.model.simulation import run_simulation, sensor_noise_levels
 
 FAST = ConstantsVector(f_max_hz=30.0)
 
@@ -113,7 +113,7 @@ def test_unknown_variant_is_refused_before_any_work():
 
 
 def test_report_figures_are_written_with_report_units(result, tmp_path):
-    from tpf_sci.figures import fig_mode_contributions, write_figures
+    from tpf_sci.analysis.figures import fig_mode_contributions, write_figures
 
     paths = write_figures(result, tmp_path)
     names = {p.stem for p in paths}

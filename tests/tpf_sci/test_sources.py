@@ -13,19 +13,19 @@ from blocks.performance import analyze
 from blocks.uncertainty import Uniform
 from models.disturbances.cryocooler import Cryocooler
 from models.dof import LOAD_LABELS, LOAD_UNITS
-from tpf_sci.design import DesignError
-from tpf_sci.integrated import VariantError
-from tpf_sci.presets import small_model
-from tpf_sci.simulation import SimulationOptions, build_model, run_simulation
-from tpf_sci.sources import (
+from tpf_sci.design.vector import DesignError
+from tpf_sci.model.integrated import VariantError
+from tpf_sci.model.presets import small_model
+from tpf_sci.model.simulation import SimulationOptions, build_model, run_simulation
+from tpf_sci.model.sources import (
     DisturbanceSource,
     OptionalFilter,
     cryocooler_disturbance,
     source_contributions,
 )
-from tpf_sci.spacecraft import build_spacecraft
-from tpf_sci.trades import block_sweep
-from tpf_sci.uncertainty import run_uncertainty
+from tpf_sci.structure.spacecraft import build_spacecraft
+from tpf_sci.studies.trades import block_sweep
+from tpf_sci.studies.uncertainty import run_uncertainty
 
 DESIGN, CONSTANTS = small_model()
 VARIANTS = ("OL", "CL_ISO_ACS_SN_OC")

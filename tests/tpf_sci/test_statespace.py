@@ -10,9 +10,9 @@ from blocks import SourceBlock
 from blocks.freqgrid import frequency_grid
 from blocks.lyapunov import lyapunov_rms
 from blocks.performance import analyze_variants
-from tpf_sci.design import ConstantsVector, DesignVector
-from tpf_sci.integrated import MODEL_NAMES
-from tpf_sci.simulation import SimulationOptions, build_model
+from tpf_sci.design.vector import ConstantsVector, DesignVector
+from tpf_sci.model.integrated import MODEL_NAMES
+from tpf_sci.model.simulation import SimulationOptions, build_model
 
 FAST = ConstantsVector(f_max_hz=30.0)
 FAST_VARIANTS = ["OL", "CL_ISO_ACS_SN_OC"]

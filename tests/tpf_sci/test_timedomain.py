@@ -20,10 +20,10 @@ from models.disturbances.shaping import ShapingOptions
 from models.disturbances.timehistory import SpeedProfile, harmonic_forces
 from models.disturbances.tonal import assembly_tones
 from models.disturbances.wheel import HarmonicTable, WheelModel
-from tpf_sci.cli import main
-from tpf_sci.design import ConstantsVector, DesignVector, save_design
-from tpf_sci.simulation import SimulationOptions, build_model
-from tpf_sci.timedomain import parse_profile, simulate_variant, wheel_assembly
+from tpf_sci.analysis.timedomain import parse_profile, simulate_variant, wheel_assembly
+from tpf_sci.cli.main import main
+from tpf_sci.design.vector import ConstantsVector, DesignVector, save_design
+from tpf_sci.model.simulation import SimulationOptions, build_model
 
 DESIGN = DesignVector(n_bays=4, element_radius=0.01016, frame_width=1.0, frame_height=1.0)
 CONSTANTS = ConstantsVector(mesh_res=2, f_max_hz=15.0, modal_damping=0.2)

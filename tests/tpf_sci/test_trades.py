@@ -11,10 +11,10 @@ import pytest
 
 from blocks.freqgrid import frequency_grid
 from blocks.performance import analyze
-from tpf_sci.design import DesignError
-from tpf_sci.presets import small_model
-from tpf_sci.simulation import build_model
-from tpf_sci.trades import (
+from tpf_sci.design.vector import DesignError
+from tpf_sci.model.presets import small_model
+from tpf_sci.model.simulation import build_model
+from tpf_sci.studies.trades import (
     BlockSweep,
     TradeEvaluator,
     add_sweep_parser,
@@ -223,8 +223,8 @@ def test_unknown_field_is_named():
 
 
 def test_taper_keeps_truss_mass():
-    from tpf_sci.spacecraft import build_spacecraft
-    from tpf_sci.trades import taper_design
+    from tpf_sci.structure.spacecraft import build_spacecraft
+    from tpf_sci.studies.trades import taper_design
 
     base = DESIGN
     tapered = taper_design(0.4, base, CONSTANTS)
@@ -237,8 +237,8 @@ def test_taper_keeps_truss_mass():
 
 
 def test_block_field_sweep_needs_no_regeneration_and_matches_run_simulation(model, tmp_path):
-    from tpf_sci.simulation import run_simulation
-    from tpf_sci.trades import design_sweep
+    from tpf_sci.model.simulation import run_simulation
+    from tpf_sci.studies.trades import design_sweep
 
     sweep = design_sweep("isolator_corner_hz", [2.0, 12.0], DESIGN, CONSTANTS, cache_dir=tmp_path)
     for k, corner in enumerate(sweep.values):
@@ -258,7 +258,7 @@ def test_block_field_sweep_needs_no_regeneration_and_matches_run_simulation(mode
 
 
 def test_elasticities_combine_block_and_structural_gradients(exact_model, grid):
-    from tpf_sci.trades import elasticities
+    from tpf_sci.studies.trades import elasticities
 
     fields = ("isolator_corner_hz", "truss_modulus", "mirror_modulus")
     e = elasticities(exact_model, VARIANT, fields, grid)

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from tpf_sci.design import ConstantsVector, DesignError, DesignVector
-from tpf_sci.truss import DIAGONAL_PATTERNS, MEMBER_KINDS, build_truss_geometry
+from tpf_sci.design.vector import ConstantsVector, DesignError, DesignVector
+from tpf_sci.structure.truss import DIAGONAL_PATTERNS, MEMBER_KINDS, build_truss_geometry
 
 C = ConstantsVector()
 

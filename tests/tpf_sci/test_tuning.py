@@ -8,10 +8,10 @@ import pytest
 from blocks.performance import analyze
 from blocks.sensitivity import rms_gradient
 from models.structure import solve_modes
-from tpf_sci.design import ConstantsVector, DesignVector
-from tpf_sci.integrated import select_variant
-from tpf_sci.spacecraft import build_spacecraft
-from tpf_sci.tuning import TunedModalPlant, TuningError, candidate_truss_nodes, tune_masses
+from tpf_sci.design.vector import ConstantsVector, DesignVector
+from tpf_sci.model.integrated import select_variant
+from tpf_sci.structure.spacecraft import build_spacecraft
+from tpf_sci.studies.tuning import TunedModalPlant, TuningError, candidate_truss_nodes, tune_masses
 
 DESIGN = DesignVector(n_bays=4, element_radius=0.01016, frame_width=1.0, frame_height=1.0)
 CONSTANTS = ConstantsVector(mesh_res=2, f_max_hz=15.0, modal_damping=0.01)
@@ -20,7 +20,7 @@ F_PROBE = np.linspace(0.3, 14.0, 60)
 
 @pytest.fixture(scope="module")
 def model(tmp_path_factory):
-    from tpf_sci.simulation import SimulationOptions, build_model
+    from tpf_sci.model.simulation import SimulationOptions, build_model
 
     return build_model(
         DESIGN,

@@ -15,9 +15,9 @@ import pytest
 
 from blocks.performance import analyze
 from blocks.uncertainty import LogNormal, Normal, UncertaintyError, Uniform
-from tpf_sci.design import ConstantsVector, DesignVector, save_design
-from tpf_sci.integrated import OUTPUTS
-from tpf_sci.uncertainty import (
+from tpf_sci.design.vector import ConstantsVector, DesignVector, save_design
+from tpf_sci.model.integrated import OUTPUTS
+from tpf_sci.studies.uncertainty import (
     ReanalysisData,
     TPFUncertaintyModel,
     add_uncertainty_parser,
@@ -38,7 +38,7 @@ def cache(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def model(cache):
-    from tpf_sci.simulation import SimulationOptions, build_model
+    from tpf_sci.model.simulation import SimulationOptions, build_model
 
     return build_model(
         DESIGN, CONSTANTS, options=SimulationOptions(points_per_bandwidth=PPB), cache_dir=cache
@@ -181,7 +181,9 @@ def test_command_line(model, cache, tmp_path, capsys):
             "1",
         ]
     )
-    args.warnings = ["isolator_damping = 2 is outside the plausible range"]  # as tpf_sci.cli sets
+    args.warnings = [
+        "isolator_damping = 2 is outside the plausible range"
+    ]  # as tpf_sci.cli.main sets
     args.func(args)
     data = json.loads(capsys.readouterr().out)
     assert data["warnings"] == args.warnings

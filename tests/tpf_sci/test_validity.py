@@ -14,11 +14,11 @@ from dataclasses import fields
 
 import pytest
 
-from tpf_sci import cli
-from tpf_sci.cli import main
-from tpf_sci.design import ConstantsVector, DesignError, DesignVector
-from tpf_sci.presets import small_model
-from tpf_sci.validity import RANGES, UNRANGED, ValidityError, check_design
+from tpf_sci.cli import main as cli
+from tpf_sci.cli.main import main
+from tpf_sci.design.validity import RANGES, UNRANGED, ValidityError, check_design
+from tpf_sci.design.vector import ConstantsVector, DesignError, DesignVector
+from tpf_sci.model.presets import small_model
 
 FIELDS = [("design", f.name) for f in fields(DesignVector)] + [
     ("constants", f.name) for f in fields(ConstantsVector) if f.name not in UNRANGED

@@ -5,7 +5,7 @@ import sys
 
 import pytest
 
-from tpf_sci.design import ConstantsVector
+from tpf_sci.design.vector import ConstantsVector
 from tpf_sci.vocabulary import (
     OUTPUTS,
     metric,

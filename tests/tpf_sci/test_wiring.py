@@ -2,10 +2,10 @@
 
 import dataclasses
 
-from tpf_sci.design import ConstantsVector, DesignVector
-from tpf_sci.fe_cache import NON_STRUCTURAL_FIELDS
-from tpf_sci.trades.block_trades import FIELD_BLOCKS
-from tpf_sci.variants import COMPONENTS, components_of
+from tpf_sci.design.vector import ConstantsVector, DesignVector
+from tpf_sci.model.variants import COMPONENTS, components_of
+from tpf_sci.structure.fe_cache import NON_STRUCTURAL_FIELDS
+from tpf_sci.studies.trades.block_trades import FIELD_BLOCKS
 from tpf_sci.wiring import BLOCKS, optional_blocks
 
 FIELDS = {f.name for v in (DesignVector, ConstantsVector) for f in dataclasses.fields(v)}

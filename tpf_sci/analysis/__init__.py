@@ -1,0 +1,1 @@
+"""Analysis and report: contributions, tables, figures, time-domain simulation."""

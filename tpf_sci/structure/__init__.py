@@ -1,0 +1,1 @@
+"""Structure generation: truss, mirrors, the spacecraft FE model and the cache of its solution."""

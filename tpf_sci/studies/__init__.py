@@ -1,0 +1,2 @@
+"""Studies: trades, the modulus-study lattice, the FE-sensitivity and reanalysis-basis cache,
+uncertainty, tuning and the design explorer."""

@@ -1,0 +1,164 @@
+"""One frequency lattice for a whole study: graded grids and spectra shared between its points.
+
+`blocks.freqgrid.frequency_grid` picks a regular log grid (limits, spacing from the lightest
+damping) and keeps a graded subset of it. A study point changes the modes, so each point needs
+its own graded subset; but when every point grades the same regular lattice (a `GridLattice`
+of fixed limits and spacing, chosen once for the study), every point's grid is a subset of it,
+bit for bit. Each point's grid is the lattice's graded subset inside the point's own band, plus
+the band's two ends, so that a spectrum with power beyond the modes (the sensor noise) is
+integrated over the same band as on the point's own grid. The source spectra are evaluated and
+checked once on the lattice (`LatticeSpectrum`, per process) and each point reads its values by
+index, instead of evaluating and checking ~10^4 PSD matrices per point.
+
+`LatticeSpectrum` is exact: at frequencies off the lattice (the band ends) it evaluates (and
+checks) the original spectrum.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from blocks import Diagram
+from blocks.freqgrid import FrequencyGrid, frequency_grid, grid_limits
+from blocks.spectra import Spectrum, check_psd_matrices
+from tpf_sci.design.vector import DesignError
+
+__all__ = ["GridLattice", "LatticeSpectrum", "lattice_of", "on_lattice"]
+
+#: Lattice spectra of this process, by (lattice, id of the original spectrum); each entry holds
+#: the original, so its id stays unique while the entry lives.
+_TABLES: dict[tuple, tuple[Spectrum, LatticeSpectrum]] = {}
+_MAX_TABLES = 16
+
+
+@dataclass(frozen=True)
+class GridLattice:
+    """Fixed limits and spacing of the graded grids of a study.
+
+    Attributes
+    ----------
+    f_min, f_max : grid limits, Hz
+    zeta_min : damping ratio setting the regular spacing ``2 zeta_min / points_per_bandwidth``
+    points_per_bandwidth : points per half-power bandwidth
+    """
+
+    f_min: float
+    f_max: float
+    zeta_min: float
+    points_per_bandwidth: float
+
+    def __post_init__(self) -> None:
+        if not (0 < self.f_min < self.f_max < np.inf):
+            raise DesignError(f"lattice limits must be 0 < f_min < f_max, got {self.f_min}, "
+                              f"{self.f_max}")  # fmt: skip
+        if not (self.zeta_min > 0 and self.points_per_bandwidth > 0):
+            raise DesignError(f"lattice zeta_min ({self.zeta_min}) and points_per_bandwidth "
+                              f"({self.points_per_bandwidth}) must be > 0")  # fmt: skip
+
+    def grid(self, diagram: Diagram) -> FrequencyGrid:
+        """The diagram's graded grid on this lattice, over the diagram's own band.
+
+        The points are those of the lattice's graded grid inside the band of the diagram's own
+        `frequency_grid` (`blocks.freqgrid.grid_limits`), plus the band's two ends.
+
+        Raises
+        ------
+        DesignError
+            The diagram's band is not inside the lattice.
+        """
+        lo, hi = grid_limits(diagram)
+        if not (self.f_min <= lo and hi <= self.f_max):
+            raise DesignError(f"grid band {lo:.6g}-{hi:.6g} Hz is outside the lattice "
+                              f"{self.f_min:.6g}-{self.f_max:.6g} Hz")  # fmt: skip
+        g = self.lattice(diagram, graded=True)
+        inside = (g.f_hz > lo) & (g.f_hz < hi)
+        f = np.concatenate([[lo], g.f_hz[inside], [hi]])
+        keep = np.concatenate([[True], g.keep[inside], [True]])
+        return FrequencyGrid(f, keep, g.zeta_min, g.relative_spacing, g.grading)
+
+    def lattice(self, diagram: Diagram, graded: bool = False) -> FrequencyGrid:
+        """The whole lattice (with the diagram's breakpoints), or its graded subset."""
+        kwargs = {} if graded else {"grading": None}
+        return frequency_grid(diagram, f_min=self.f_min, f_max=self.f_max,
+                              zeta_min=self.zeta_min,
+                              points_per_bandwidth=self.points_per_bandwidth, **kwargs)  # fmt: skip
+
+
+def lattice_of(
+    grids: Sequence[FrequencyGrid], points_per_bandwidth: float, widening: float = 1.0
+) -> GridLattice:
+    """The lattice covering grids (e.g. those of a study's extreme points): their widest limits,
+    each widened by the factor ``widening`` (>= 1), and their finest spacing."""
+    if not widening >= 1:
+        raise DesignError(f"lattice widening must be >= 1, got {widening}")
+    return GridLattice(
+        min(float(g.f_hz[0]) for g in grids) / widening,
+        max(float(g.f_hz[-1]) for g in grids) * widening,
+        min(float(g.zeta_min) for g in grids),
+        float(points_per_bandwidth),
+    )
+
+
+class LatticeSpectrum(Spectrum):
+    """A spectrum evaluated and checked once on a lattice; exact lookups, else the original.
+
+    Parameters
+    ----------
+    original : the spectrum
+    f_hz : (n,) increasing lattice frequencies, Hz
+    """
+
+    def __init__(self, original: Spectrum, f_hz: np.ndarray) -> None:
+        self.original = original
+        self.size = original.size
+        self.breakpoints = tuple(original.breakpoints)
+        self.band = tuple(original.band)
+        self.f_hz = np.asarray(f_hz, float)
+        self.table = check_psd_matrices(original(self.f_hz), self.size, "lattice spectrum")
+
+    @property
+    def checks_values(self) -> bool:
+        """Every value returned is checked (the table once, off-lattice values per call)."""
+        return True
+
+    def _evaluate(self, f: np.ndarray) -> np.ndarray:
+        idx = np.minimum(np.searchsorted(self.f_hz, f), self.f_hz.size - 1)
+        found = self.f_hz[idx] == f
+        if found.all():
+            return self.table[idx]
+        out = np.empty((f.size, self.size, self.size), dtype=complex)
+        out[found] = self.table[idx[found]]
+        out[~found] = check_psd_matrices(self.original(f[~found]), self.size, "spectrum")
+        return out
+
+
+def _tabulated(spectrum: Spectrum, lattice: GridLattice, f_hz: np.ndarray) -> LatticeSpectrum:
+    key = (lattice, id(spectrum))
+    if key not in _TABLES:
+        if len(_TABLES) >= _MAX_TABLES:
+            _TABLES.clear()
+        _TABLES[key] = (spectrum, LatticeSpectrum(spectrum, f_hz))
+    return _TABLES[key][1]
+
+
+def on_lattice(diagram: Diagram, lattice: GridLattice, sources: Sequence[str]) -> Diagram:
+    """A copy of ``diagram`` whose named sources read their spectra from lattice tables.
+
+    The tables are built on first use in this process (one evaluation and check of each
+    spectrum on the whole lattice) and reused while the source's spectrum object is the same.
+    """
+    out = diagram.copy()
+    f_hz: np.ndarray | None = None
+    for name in sources:
+        block = out.block(name)
+        key = (lattice, id(block.spectrum))
+        if key not in _TABLES and f_hz is None:
+            f_hz = lattice.lattice(diagram).f_hz
+        new = copy.copy(block)
+        new.spectrum = _tabulated(block.spectrum, lattice, f_hz)
+        out.replace(new)
+    return out
