@@ -113,7 +113,7 @@ def test_wheel_speed_range_rebuilds_the_disturbance(model, func, reference):
     np.testing.assert_allclose([nominal[o] for o in OUTPUTS], reference, rtol=1e-3)
     slower = func({"wheel_speed_max_rpm": 1500.0}, model)
     assert any(not math.isclose(slower[o], nominal[o], rel_tol=1e-3) for o in OUTPUTS)
-    with pytest.raises(UncertaintyError, match="wheel_speed_min_rpm"):
+    with pytest.raises(UncertaintyError, match="wheel_speed_max_rpm must be > 0"):
         func({"wheel_speed_max_rpm": -5.0}, model)
 
 

@@ -17,10 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from blocks import Block, Diagram, GainBlock, Port, SourceBlock, SumBlock
+from blocks import Block, Diagram, GainBlock, Port, SumBlock
 from models.control import AttitudeController
 from models.dof import LOAD_LABELS, LOAD_UNITS, MOTION_LABELS, MOTION_UNITS
-from models.filters import Isolator, OpticalControl, sensor_noise
 from tpf_sci.design.layout import CRITICAL_NODES
 from tpf_sci.model.variants import (
     COMPONENTS,
@@ -30,6 +29,7 @@ from tpf_sci.model.variants import (
     variant_name,
 )
 from tpf_sci.vocabulary import OUTPUTS, output_units
+from tpf_sci.wiring import BLOCKS, KINDS, OPTICS, BlockSpec, source_names
 
 __all__ = [
     "COMPONENTS",
@@ -91,88 +91,114 @@ class IntegratedOptions:
 
 
 def build_integrated(
-    plant: Block,
-    cmatrix: np.ndarray,
-    rwa: SourceBlock,
-    inertia: Sequence[float],
-    *,
-    isolator_corner_hz: float,
-    isolator_damping: float,
-    oc_bandwidth_hz: float,
-    acs_bandwidth_hz: float,
-    sensor_noise_rms: Sequence[float],
+    blocks: Mapping[str, Block],
+    specs: Sequence[BlockSpec] = BLOCKS,
     options: IntegratedOptions = IntegratedOptions(),
-    sources: Sequence[SourceBlock] = (),
-    filters: Sequence[tuple[Block, str]] = (),
 ) -> Diagram:
-    """The full diagram with every optional block enabled (``CL_ISO_ACS_SN_OC``).
+    """The full diagram with every optional block enabled (``CL_ISO_ACS_SN_OC`` and any added
+    tokens), wired from the declarations alone (`tpf_sci.wiring.KINDS`).
+
+    Each ``source`` drives the plant input port of its name through the ``filter`` blocks of
+    its path (in declaration order) and, for the path of the ``feedback`` block, the sum with its
+    torques (``acs_sum``: before the filters when ``options.acs_through_isolator``, else after);
+    the ``optics`` block reads the plant's critical nodes (`tpf_sci.design.layout.CRITICAL_NODES`);
+    the `tpf_sci.wiring.OPTICS` path runs through its filters, a sum with each ``noise`` source
+    (``<name>_sum``) and the ``control`` blocks to the diagram's output.
 
     Parameters
     ----------
-    plant : Block
-        Structural plant named ``plant`` with input port ``rwa`` (6 loads at the RWA node) and
-        output ports named by `tpf_sci.design.layout.CRITICAL_NODES` plus ``bus`` (6 motions each).
-    cmatrix : array (15, 54)
-        Optical sensitivity matrix, columns in CRITICAL_NODES order x (x, y, z, rx, ry, rz).
-    rwa : SourceBlock
-        Reaction-wheel disturbance with one 6-signal output port (forces and torques).
-    inertia : sequence of 3 float
-        Spacecraft principal inertia about x, y, z, kg m^2 (for the ACS gains).
-    sensor_noise_rms : sequence of 15 float
-        Sensor-noise RMS per output, SI.
-    sources : sequence of SourceBlock
-        Further disturbance sources, each with one port of six loads driving the plant input
-        port of its own name (`tpf_sci.model.sources.DisturbanceSource`).
-    filters : sequence of (Block, str)
-        Optional pass-through blocks and where each sits: ``"optics"`` (the 15 performance
-        signals, between the Cmatrix and the sensor-noise sum) or the name of a source of
-        ``sources`` (between it and the plant); `tpf_sci.model.sources.OptionalFilter`.
+    blocks : mapping of str to Block
+        Block of every declaration, by name: the plant has an input port per source (six
+        loads) and output ports named by CRITICAL_NODES plus ``bus`` (six motions each); the
+        sources one port of six loads, the optics block (15 x 54 Cmatrix) one input port per
+        critical node and one of the 15 performance signals; filters one input and one output
+        port of the signals of their path; the feedback block ``theta`` (rx, ry, rz of the bus)
+        in and ``torque`` (Tx, Ty, Tz) out; noise sources one port of the 15 signals.
+    specs : sequence of BlockSpec
+        The declarations (default the built-in `tpf_sci.wiring.BLOCKS`; added sources and
+        filters follow them, `tpf_sci.model.simulation.model_components`).
+    options : IntegratedOptions
+        ``acs_through_isolator``: where the feedback torques join their path.
     """
+    by_kind = {k: [s for s in specs if s.kind == k] for k in KINDS}
+    for kind in ("plant", "optics"):
+        if len(by_kind[kind]) != 1:
+            raise ValueError(f"the diagram needs exactly one {kind} block, got {by_kind[kind]}")
+    plant, optics = by_kind["plant"][0].name, by_kind["optics"][0].name
     d = Diagram("CL_ISO_ACS_SN_OC")
-    d.add(rwa)
-    torque = Port("torque", ("Tx", "Ty", "Tz"), "N*m")
-    acs_sum = np.hstack([np.eye(6), np.vstack([np.zeros((3, 3)), np.eye(3)])])
-    d.add(GainBlock("acs_sum", acs_sum, [force_port("dist"), torque], [force_port("u")]))
-    d.add(Isolator("iso", force_port("u"), force_port("y"), isolator_corner_hz, isolator_damping))
-    d.add(plant)
-    d.add(GainBlock("cmatrix", cmatrix, [node_port(n) for n in CRITICAL_NODES],
-                    [performance_port("y")]))  # fmt: skip
-    corner = options.sensor_noise_corner_hz or oc_bandwidth_hz
-    d.add(sensor_noise("sn", performance_port("noise"), sensor_noise_rms, corner))
-    d.add(SumBlock("sn_sum", [performance_port("c"), performance_port("noise")],
-                   performance_port("y")))  # fmt: skip
-    d.add(OpticalControl("oc", performance_port("u"), performance_port("y"), oc_bandwidth_hz))
-    d.add(attitude_controller(inertia, acs_bandwidth_hz, options))
-    rwa_out = f"{rwa.name}.{rwa.outputs[0].name}"
-    rwa_map = dict(zip(rwa.outputs[0].labels, LOAD_LABELS, strict=True))
-    if options.acs_through_isolator:
-        d.connect(rwa_out, "acs_sum.dist", rwa_map)
-        d.connect("acs_sum.u", "iso.u")
-        d.connect("iso.y", "plant.rwa")
-    else:
-        d.connect(rwa_out, "iso.u", rwa_map)
-        d.connect("iso.y", "acs_sum.dist")
-        d.connect("acs_sum.u", "plant.rwa")
+    for spec in specs:
+        d.add(blocks[spec.name])
     for node in CRITICAL_NODES:
-        d.connect(f"plant.{node}", f"cmatrix.{node}")
-    d.connect("sn.noise", "sn_sum.noise")
-    d.connect("sn_sum.y", "oc.u")
-    d.connect("plant.bus", "acs.theta", {"rx": "rx", "ry": "ry", "rz": "rz"})
-    d.connect("acs.torque", "acs_sum.torque")
-    paths = {"optics": ("cmatrix.y", "sn_sum.c")}
-    for src in sources:
-        d.add(src)
-        paths[src.name] = (f"{src.name}.{src.outputs[0].name}", f"plant.{src.name}")
-    for block, on in filters:
-        d.add(block)
-        src, dst = paths[on]
-        paths[on] = (f"{block.name}.{block.outputs[0].name}", dst)
-        d.connect(src, f"{block.name}.{block.inputs[0].name}")
-    for src, dst in paths.values():
-        d.connect(src, dst)
-    d.export_output("oc.y", prefix="")
+        d.connect(f"{plant}.{node}", f"{optics}.{node}")
+    stages = {s.name: [] for s in by_kind["source"]}
+    for f in by_kind["filter"]:
+        if f.at != OPTICS and f.at not in stages:
+            raise ValueError(f"filter {f.name!r}: path {f.at!r} is neither {OPTICS!r} nor a source")
+        if f.at != OPTICS:
+            stages[f.at].append(_through(d, f.name))
+    for spec in by_kind["feedback"]:
+        stage = _feedback(d, spec.name, plant)
+        path = stages[spec.at]
+        path.insert(0 if options.acs_through_isolator else len(path), stage)
+    for spec in by_kind["source"]:
+        end = _chain(d, _out(d, spec.name), stages[spec.name], _load_map(blocks[spec.name]))
+        d.connect(end, f"{plant}.{spec.name}")
+    optics_path = [
+        *(_through(d, f.name) for f in by_kind["filter"] if f.at == OPTICS),
+        *(_noise_sum(d, n.name) for n in by_kind["noise"]),
+        *(_through(d, c.name) for c in by_kind["control"]),
+    ]
+    d.export_output(_chain(d, f"{optics}.y", optics_path), prefix="")
     d.validate()
     return d
+
+
+Stage = tuple[str, str]
+"""A block on a signal path: its input and output endpoints (``block.port``)."""
+
+
+def _out(d: Diagram, name: str) -> str:
+    return f"{name}.{d.block(name).outputs[0].name}"
+
+
+def _through(d: Diagram, name: str) -> Stage:
+    """A pass-through block's stage: its first input and first output."""
+    return f"{name}.{d.block(name).inputs[0].name}", _out(d, name)
+
+
+def _chain(d: Diagram, start: str, stages: Sequence[Stage], first: dict | None = None) -> str:
+    """Connect ``start`` through the stages in order; return the last output endpoint.
+    ``first`` maps the labels of the first connection."""
+    for k, (into, out) in enumerate(stages):
+        d.connect(start, into, first if k == 0 else None)
+        start = out
+    return start
+
+
+def _load_map(source: Block) -> dict[str, str]:
+    """The source's output labels -> the six plant loads `models.dof.LOAD_LABELS`."""
+    return dict(zip(source.outputs[0].labels, LOAD_LABELS, strict=True))
+
+
+def _noise_sum(d: Diagram, name: str) -> Stage:
+    """Add ``<name>_sum`` (the path's signal plus the noise source's) and its stage."""
+    port = d.block(name).outputs[0]
+    total = f"{name}_sum"
+    signals = [performance_port("c"), performance_port(port.name)]
+    d.add(SumBlock(total, signals, performance_port("y")))
+    d.connect(f"{name}.{port.name}", f"{total}.{port.name}")
+    return f"{total}.c", f"{total}.y"
+
+
+def _feedback(d: Diagram, name: str, plant: str) -> Stage:
+    """The ACS loop: the bus attitude in, the torques summed into six loads (``<name>_sum``)."""
+    total = f"{name}_sum"
+    torque = Port("torque", ("Tx", "Ty", "Tz"), "N*m")
+    gain = np.hstack([np.eye(6), np.vstack([np.zeros((3, 3)), np.eye(3)])])
+    d.add(GainBlock(total, gain, [force_port("dist"), torque], [force_port("u")]))
+    d.connect(f"{plant}.bus", f"{name}.theta", {"rx": "rx", "ry": "ry", "rz": "rz"})
+    d.connect(f"{name}.torque", f"{total}.torque")
+    return f"{total}.dist", f"{total}.u"
 
 
 def attitude_controller(
@@ -209,12 +235,16 @@ def select_variant(full: Diagram, name: str, extra: Mapping[str, str] | None = N
     return full.variant(disable=[c for c in optional if c not in enabled], name=name)
 
 
-def with_disturbance_input(diagram: Diagram, source: str = "rwa") -> Diagram:
-    """The diagram with the RWA source replaced by an exported input ``Fx`` to ``Tz``.
+def with_disturbance_input(diagram: Diagram, source: str | None = None) -> Diagram:
+    """The diagram with a disturbance source replaced by an exported input ``Fx`` to ``Tz``.
 
-    The result has a state-space realization without the RWA shaping filter, so its transfer
-    functions from the wheel loads can be compared with python-control's.
+    ``source`` defaults to the first declared source (`tpf_sci.wiring.source_names`: the
+    wheels). The result has a state-space realization without the source's shaping filter, so
+    its transfer functions from the loads can be compared with python-control's.
     """
+    source = source_names()[0] if source is None else source
+    if source not in diagram.block_names:
+        raise ValueError(f"{diagram.name} has no source {source!r}; it has {diagram.block_names}")
     target = next(c for c in diagram.connections if c.src_block == source)
     out = diagram.variant(disable=[source], name=f"{diagram.name}_u")
     out.export_input(f"{target.dst_block}.{target.dst_port}", prefix="")

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from blocks import Diagram, FunctionSpectrum, SourceBlock
+from blocks import Block, Diagram, FunctionSpectrum, GainBlock, SourceBlock
 from blocks.freqgrid import FrequencyGrid, frequency_grid
 from blocks.performance import LEAN, Detail, PerformanceResult, analyze_variants
 from blocks.shaping import SOURCE_PSDS, with_shaping_spectrum
@@ -25,6 +25,7 @@ from models.disturbances.assembly import WheelAssembly
 from models.disturbances.broadband import SpeedRange
 from models.disturbances.rwa import rwa_source
 from models.disturbances.shaping import ShapingOptions
+from models.filters import Isolator, OpticalControl, sensor_noise
 from models.structure.eigen import Modes
 from models.structure.plant import ModalPlant
 from tpf_sci.design.diagnose import user_terms
@@ -36,15 +37,26 @@ from tpf_sci.model.integrated import (
     attitude_controller,
     build_integrated,
     components_of,
+    force_port,
+    node_port,
+    performance_port,
     select_variant,
 )
-from tpf_sci.model.sources import DisturbanceSource, OptionalFilter, added_tokens
+from tpf_sci.model.sources import (
+    BuildContext,
+    Component,
+    DisturbanceSource,
+    OptionalFilter,
+    added_tokens,
+    node_id,
+)
 from tpf_sci.optics.cmatrix import Cmatrix
 from tpf_sci.optics.cmatrix_cache import cached_cmatrix
 from tpf_sci.structure.fe_cache import FESolution, fe_solution
 from tpf_sci.structure.fe_cache import cache_dir as fe_cache_dir
 from tpf_sci.structure.spacecraft import Spacecraft, StructureOptions, build_spacecraft, mode_table
 from tpf_sci.vocabulary import OUTPUTS, sensor_noise_level
+from tpf_sci.wiring import BLOCKS, BlockSpec
 
 __all__ = [
     "RWA_SHAPING",
@@ -57,6 +69,7 @@ __all__ = [
     "band_limited",
     "build_model",
     "first_flexible_hz",
+    "model_components",
     "run_simulation",
     "rwa_disturbance",
     "sensor_noise_levels",
@@ -190,6 +203,36 @@ class TPFModel:
         """The ACS block ``acs`` of the full diagram."""
         return self.full.block("acs")
 
+    @property
+    def components(self) -> tuple[Component, ...]:
+        """Every block's declaration and factory, built-in and added (`model_components`)."""
+        return model_components(self.options)
+
+    @property
+    def specs(self) -> tuple[BlockSpec, ...]:
+        """Every block's declaration (`tpf_sci.wiring.BlockSpec`), built-in and added."""
+        return tuple(c.spec for c in self.components)
+
+    def rebuilt(
+        self,
+        name: str,
+        design: DesignVector | None = None,
+        constants: ConstantsVector | None = None,
+    ) -> Block:
+        """Block ``name`` rebuilt by its factory from other vectors (default the model's), on the
+        model's FE solution and Cmatrix (for fields the block reads non-structurally)."""
+        comp = next((c for c in self.components if c.spec.name == name), None)
+        if comp is None:
+            raise KeyError(f"no block {name!r}; the model has {[s.name for s in self.specs]}")
+        context = BuildContext(
+            design or self.design,
+            constants or self.constants,
+            self.options,
+            self.solution,
+            self.cmatrix.matrix,
+        )
+        return comp.make(context)
+
     def variant(self, name: str) -> Diagram:
         """The diagram of one variant (Table 7.3 name or any canonical combination)."""
         return select_variant(self.full, name, added_tokens(self.options))
@@ -258,10 +301,10 @@ def structural_plant(
     modes: Modes,
     critical_nodes: Mapping[str, int],
     constants: ConstantsVector,
-    sources: Sequence[DisturbanceSource] = (),
+    specs: Sequence[BlockSpec] = BLOCKS,
 ) -> ModalPlant:
-    """The modal plant ``plant``: loads in at the RWA node (port ``rwa``) and at each source's
-    node (a port named after the source), motions out at the critical nodes.
+    """The modal plant ``plant``: loads in at each source's node (an input port named after the
+    source: ``rwa`` for the wheels), motions out at the critical nodes.
 
     Parameters
     ----------
@@ -271,10 +314,10 @@ def structural_plant(
         Node id of ``rwa``, ``bus`` and every name of `tpf_sci.design.layout.CRITICAL_NODES`.
     constants : ConstantsVector
         ``modal_damping``, the damping ratio of every mode.
-    sources : sequence of DisturbanceSource
-        The disturbance sources beside the wheels.
+    specs : sequence of BlockSpec
+        The declarations of the model (`model_components`); each ``source`` names its node.
     """
-    loads = {"rwa": critical_nodes["rwa"]} | {s.name: s.node_id(critical_nodes) for s in sources}
+    loads = {s.name: node_id(s, critical_nodes) for s in specs if s.kind == "source"}
     return ModalPlant(
         "plant",
         modes,
@@ -339,6 +382,55 @@ def rwa_disturbance(
     return band_limited(rwa, constants.f_max_hz) if options.disturbance_band_limit else rwa
 
 
+def model_components(options: SimulationOptions | None = None) -> tuple[Component, ...]:
+    """Every block of the integrated model: the built-in ones (`tpf_sci.wiring.BLOCKS`, each with
+    its factory) and the added sources and filters of ``options``, in that order."""
+    options = options or SimulationOptions()
+    builtin = tuple(Component(spec, _FACTORIES[spec.name]) for spec in BLOCKS)
+    return (*builtin, *options.sources, *options.filters)
+
+
+def _plant(c: BuildContext) -> ModalPlant:
+    specs = [comp.spec for comp in model_components(c.options)]
+    return structural_plant(c.solution.modes, c.solution.critical_nodes, c.constants, specs)
+
+
+def _acs(c: BuildContext) -> AttitudeController:
+    bandwidth = c.design.acs_bandwidth_factor * first_flexible_hz(c.solution.modes)
+    return attitude_controller(np.diag(c.solution.inertia), bandwidth, c.options.integrated)
+
+
+def _cmatrix(c: BuildContext) -> GainBlock:
+    nodes = [node_port(n) for n in CRITICAL_NODES]
+    return GainBlock("cmatrix", c.cmatrix, nodes, [performance_port("y")])
+
+
+def _sensor_noise(c: BuildContext) -> Block:
+    corner = c.options.integrated.sensor_noise_corner_hz or c.design.oc_bandwidth_hz
+    return sensor_noise("sn", performance_port("noise"), sensor_noise_levels(c.constants), corner)
+
+
+def _isolator(c: BuildContext) -> Isolator:
+    d = c.design
+    return Isolator(
+        "iso", force_port("u"), force_port("y"), d.isolator_corner_hz, d.isolator_damping
+    )
+
+
+#: Factory of each built-in block of `tpf_sci.wiring.BLOCKS`.
+_FACTORIES: dict[str, Callable[[BuildContext], Block]] = {
+    "rwa": lambda c: rwa_disturbance(c.constants, c.options),
+    "plant": _plant,
+    "cmatrix": _cmatrix,
+    "iso": _isolator,
+    "acs": _acs,
+    "sn": _sensor_noise,
+    "oc": lambda c: OpticalControl(
+        "oc", performance_port("u"), performance_port("y"), c.design.oc_bandwidth_hz
+    ),
+}
+
+
 def build_model(
     design: DesignVector | None = None,
     constants: ConstantsVector | None = None,
@@ -347,7 +439,11 @@ def build_model(
     cache_dir: str | Path | None = None,
     progress: Progress | None = None,
 ) -> TPFModel:
-    """FE solution (cached), Cmatrix, blocks and the full integrated diagram of a design."""
+    """FE solution (cached), Cmatrix, blocks and the full integrated diagram of a design.
+
+    Every block, built-in or added, comes from its `Component` (`model_components`) and is
+    wired from its declaration (`tpf_sci.model.integrated.build_integrated`).
+    """
     design = design or DesignVector()
     constants = constants or ConstantsVector()
     options = options or SimulationOptions()
@@ -357,24 +453,16 @@ def build_model(
     if cmatrix is None:
         say("optical sensitivity matrix (ray trace)")
         cmatrix = cached_cmatrix(design, constants, cache_dir, **dict(options.cmatrix_kwargs))
-    plant = structural_plant(solution.modes, solution.critical_nodes, constants, options.sources)
-    rwa = rwa_disturbance(constants, options)
-    sources = [s.build(design, constants) for s in options.sources]
-    filters = [(f.block(design, constants), f.on) for f in options.filters]
-    first = first_flexible_hz(solution.modes)
-    acs_bw = design.acs_bandwidth_factor * first
-    full = build_integrated(
-        plant, cmatrix.matrix, rwa, np.diag(solution.inertia),
-        isolator_corner_hz=design.isolator_corner_hz, isolator_damping=design.isolator_damping,
-        oc_bandwidth_hz=design.oc_bandwidth_hz, acs_bandwidth_hz=acs_bw,
-        sensor_noise_rms=sensor_noise_levels(constants), options=options.integrated,
-        sources=sources, filters=filters,
-    )  # fmt: skip
+    context = BuildContext(design, constants, options, solution, cmatrix.matrix)
+    components = model_components(options)
+    blocks = {comp.spec.name: comp.make(context) for comp in components}
+    full = build_integrated(blocks, [comp.spec for comp in components], options.integrated)
     with user_terms(design, constants):
         grid = analysis_grid(full, options)
     return TPFModel(
         design=design, constants=constants, options=options, solution=solution,
-        cmatrix=cmatrix, full=full, grid=grid, first_flexible_hz=first, acs_bandwidth_hz=acs_bw,
+        cmatrix=cmatrix, full=full, grid=grid, first_flexible_hz=first_flexible_hz(solution.modes),
+        acs_bandwidth_hz=blocks["acs"].parameters["bandwidth_hz"],
     )  # fmt: skip
 
 

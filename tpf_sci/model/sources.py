@@ -4,9 +4,12 @@ A `DisturbanceSource` is declared once: its name (the block's and the plant inpu
 structural node it loads (a critical point such as ``"combiner"`` or any FE node id), a factory
 of its `blocks.SourceBlock` (six loads ``Fx .. Tz`` at the node) from the design and constants,
 and the design fields it exposes as block parameters (for block trades). Give the sources in
-`tpf_sci.model.simulation.SimulationOptions.sources`: `tpf_sci.model.simulation.build_model` adds
-each block, a plant input port at its node, and the connection; every variant keeps the sources
-(they are not optional components). The cryocooler (`cryocooler_disturbance`) is the worked example.
+`tpf_sci.model.simulation.SimulationOptions.sources`. Each added source or filter is a
+`Component`, like the built-in blocks (`tpf_sci.model.simulation.model_components`): its
+declaration (`spec`, a `tpf_sci.wiring.BlockSpec`) and its factory (`make`), so
+`tpf_sci.model.simulation.build_model` builds and wires both the same way (a plant input port at
+the source's node, the connection; every variant keeps the sources, they are not optional
+components). The cryocooler (`cryocooler_disturbance`) is the worked example.
 
 `source_contributions` splits each output's variance of a variant over its independent sources
 (the wheels ``rwa``, the sensor noise ``sn`` and any added source): each source alone through the
@@ -27,17 +30,61 @@ from models.disturbances.cryocooler import Cryocooler, cryocooler_source
 from models.dof import LOAD_LABELS
 from tpf_sci.design.vector import ConstantsVector, DesignError, DesignVector
 from tpf_sci.vocabulary import report_scale, report_unit
+from tpf_sci.wiring import BLOCKS, BlockSpec
 
 __all__ = [
+    "BuildContext",
+    "Component",
     "DisturbanceSource",
     "OptionalFilter",
     "SourceContributions",
     "added_tokens",
     "cryocooler_disturbance",
+    "node_id",
     "source_contributions",
 ]
 
 SourceFactory = Callable[[DesignVector, ConstantsVector], SourceBlock]
+#: Names an added source cannot take: the built-in blocks (`tpf_sci.wiring.BLOCKS`).
+BUILTIN_NAMES = frozenset(b.name for b in BLOCKS)
+
+
+@dataclass(frozen=True)
+class BuildContext:
+    """What a component's factory builds its block from.
+
+    Attributes
+    ----------
+    design, constants : DesignVector, ConstantsVector
+    options : SimulationOptions
+        `tpf_sci.model.simulation.SimulationOptions` of the model.
+    solution : FESolution
+        The FE solution (`tpf_sci.structure.fe_cache.FESolution`: modes, inertia, critical nodes).
+    cmatrix : array (15, 54)
+        The optical sensitivity matrix, SI.
+    """
+
+    design: DesignVector
+    constants: ConstantsVector
+    options: Any
+    solution: Any
+    cmatrix: np.ndarray
+
+
+@dataclass(frozen=True)
+class Component:
+    """One block of the integrated model: its declaration and its factory.
+
+    Attributes
+    ----------
+    spec : tpf_sci.wiring.BlockSpec
+        Name, role, attachment, fields read, variant token, block trades.
+    make : callable
+        ``make(context: BuildContext) -> Block`` named ``spec.name``.
+    """
+
+    spec: BlockSpec
+    make: Callable[[BuildContext], Any]
 
 
 @dataclass(frozen=True)
@@ -65,22 +112,22 @@ class DisturbanceSource:
     fields: Mapping[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        if not self.name.isidentifier() or self.name in ("rwa", "sn", "plant"):
+        if not self.name.isidentifier() or self.name in BUILTIN_NAMES:
             raise DesignError(
-                f"source name {self.name!r} must be an identifier other than rwa, sn, plant"
+                f"source name {self.name!r} must be an identifier other than the built-in "
+                f"blocks {sorted(BUILTIN_NAMES)}"
             )
         object.__setattr__(self, "fields", dict(self.fields))
 
-    def node_id(self, critical_nodes: Mapping[str, int]) -> int:
-        """The FE node id the source loads (``critical_nodes``: name -> id of the solution)."""
-        if isinstance(self.node, str):
-            if self.node not in critical_nodes:
-                raise DesignError(
-                    f"source {self.name!r}: node {self.node!r} is not a critical point; "
-                    f"choose from {sorted(critical_nodes)} or give an FE node id"
-                )
-            return critical_nodes[self.node]
-        return int(self.node)
+    @property
+    def spec(self) -> BlockSpec:
+        """Its declaration: a ``source`` at ``node`` whose fields are block trades."""
+        trades = {f: (p,) for f, p in self.fields.items()}
+        return BlockSpec(self.name, "source", self.node, trades=trades)
+
+    def make(self, context: BuildContext) -> SourceBlock:
+        """The source block of the context's design and constants (`build`)."""
+        return self.build(context.design, context.constants)
 
     def build(self, design: DesignVector, constants: ConstantsVector) -> SourceBlock:
         """The source block, checked: named ``name``, six loads."""
@@ -95,6 +142,24 @@ class DisturbanceSource:
                 f"{self.name!r} with one port of the 6 loads {LOAD_LABELS}, got {src!r}"
             )
         return src
+
+
+def node_id(spec: BlockSpec, critical_nodes: Mapping[str, int]) -> int:
+    """The FE node id a source declaration loads (``critical_nodes``: name -> id of the solution).
+
+    Raises
+    ------
+    DesignError
+        A node name that is no critical point.
+    """
+    if isinstance(spec.at, str):
+        if spec.at not in critical_nodes:
+            raise DesignError(
+                f"source {spec.name!r}: node {spec.at!r} is not a critical point; "
+                f"choose from {sorted(critical_nodes)} or give an FE node id"
+            )
+        return critical_nodes[spec.at]
+    return int(spec.at)
 
 
 def cryocooler_disturbance(
@@ -126,8 +191,8 @@ class OptionalFilter:
         Variant token (upper case, e.g. ``"NF"`` for ``CL_ISO_ACS_SN_OC_NF``); the added tokens
         follow the built-in ones in the order the filters are given.
     on : str
-        Where it sits: ``"optics"`` (the 15 performance signals, after the Cmatrix) or the
-        name of an added `DisturbanceSource` (between it and the plant).
+        Where it sits: `tpf_sci.wiring.OPTICS` (the 15 performance signals, after the Cmatrix)
+        or the name of an added `DisturbanceSource` (between it and the plant).
     block : callable
         ``block(design, constants) -> Block`` named ``name`` with one input and one output port
         carrying the signals of ``on``.
@@ -146,6 +211,16 @@ class OptionalFilter:
             msg = f"filter {self.name!r}: token must be upper-case letters, got {self.token!r}"
             raise DesignError(msg)
         object.__setattr__(self, "fields", dict(self.fields))
+
+    @property
+    def spec(self) -> BlockSpec:
+        """Its declaration: an optional ``filter`` on path ``on`` whose fields are block trades."""
+        trades = {f: (p,) for f, p in self.fields.items()}
+        return BlockSpec(self.name, "filter", self.on, token=self.token, trades=trades)
+
+    def make(self, context: BuildContext) -> Any:
+        """The filter block of the context's design and constants."""
+        return self.block(context.design, context.constants)
 
 
 def added_tokens(options: Any) -> dict[str, str]:

@@ -64,6 +64,7 @@ from tpf_sci.design.vector import ConstantsVector, DesignVector
 from tpf_sci.model.integrated import components_of, select_variant
 from tpf_sci.studies.lattice import GridLattice, on_lattice
 from tpf_sci.vocabulary import OUTPUTS, report_scale, requirements
+from tpf_sci.wiring import BLOCKS, readers
 
 __all__ = [
     "DEFAULT_VARIANT",
@@ -76,8 +77,12 @@ __all__ = [
     "uncertainty_main",
 ]
 
+#: Fields sampled as a block parameter in place (`tpf_sci.wiring.BlockSpec.parameters`).
+_IN_PLACE = {f: (b.name, p) for b in BLOCKS for f, p in b.parameters.items()}
+#: The sensor-noise source (its ``level`` is the factor ``sensor_noise``).
+_NOISE = next(b.name for b in BLOCKS if b.kind == "noise")
 #: Diagram parameter of each parameter with an analytic RMS gradient.
-_ANALYTIC = {"modal_damping": "plant.zeta", "sensor_noise": "sn.level"}
+_ANALYTIC = {f: f"{b}.{p}" for f, (b, p) in _IN_PLACE.items()} | {"sensor_noise": f"{_NOISE}.level"}
 #: Relative central-difference step of the other parameters (of the parameter value). Each side
 #: is evaluated on its own converged grid, so the step must dwarf the grid's RMS error.
 FD_RELATIVE_STEP = 1e-2
@@ -153,7 +158,7 @@ class TPFUncertaintyModel:
                 raise UncertaintyError(
                     f"unknown uncertain parameter {name!r}; choose from {sorted(PARAMETERS)}"
                 )
-        if "sensor_noise" in names and "sn" not in components_of(self.variant):
+        if "sensor_noise" in names and _NOISE not in components_of(self.variant):
             raise UncertaintyError(
                 f"sensor_noise has no effect on variant {self.variant} (no sensor noise)"
             )
@@ -175,14 +180,16 @@ class TPFUncertaintyModel:
             else:
                 model = _regenerate(model, truss_modulus=modulus)
                 full = model.full.copy()
-        if "modal_damping" in params:
-            plant = full.block("plant")
-            _require(plant, "zeta")
-            full.replace(plant.with_parameters(zeta=float(params["modal_damping"])))
+        for name in set(params) & set(_IN_PLACE):
+            block, parameter = _IN_PLACE[name]
+            _require(full.block(block), parameter)
+            full.replace(full.block(block).with_parameters(**{parameter: float(params[name])}))
         if "sensor_noise" in params:
-            full.replace(full.block("sn").with_parameters(level=float(params["sensor_noise"])))
+            full.replace(full.block(_NOISE).with_parameters(level=float(params["sensor_noise"])))
         if "wheel_speed_max_rpm" in params:
-            full.replace(_rwa(model, float(params["wheel_speed_max_rpm"])))
+            _rebuild_readers(
+                full, model, "wheel_speed_max_rpm", float(params["wheel_speed_max_rpm"])
+            )
         if not set(params) - {"sensor_noise"}:
             return select_variant(full, self.variant), model.grid
         sampled = {k: float(v) for k, v in params.items() if hasattr(model.constants, k)}
@@ -275,16 +282,16 @@ def _require(block: Any, parameter: str) -> None:
         )
 
 
-def _rwa(model: Any, hi_rpm: float):
-    from tpf_sci.model.simulation import rwa_disturbance
-
-    c = model.constants
-    if not hi_rpm > c.wheel_speed_min_rpm:
-        raise UncertaintyError(
-            f"wheel_speed_max_rpm must exceed wheel_speed_min_rpm = {c.wheel_speed_min_rpm}, "
-            f"got {hi_rpm}"
-        )
-    return rwa_disturbance(c.replace(wheel_speed_max_rpm=hi_rpm), model.options)
+def _rebuild_readers(full: Any, model: Any, name: str, value: float) -> None:
+    """Rebuild in ``full`` every block that reads constants field ``name`` (the description,
+    `tpf_sci.wiring.readers`) with it set to ``value`` (the wheels for the speed range)."""
+    try:
+        constants = model.constants.replace(**{name: value})
+        rebuilt = [model.rebuilt(b.name, constants=constants) for b in readers(name, model.specs)]
+    except ValueError as e:
+        raise UncertaintyError(f"{name} = {value}: {e}") from e
+    for block in rebuilt:
+        full.replace(block)
 
 
 def _regenerate(model: Any, truss_modulus: float):

@@ -18,7 +18,7 @@ import numpy as np
 from blocks import FrequencyGrid
 from blocks.sweep import BlockSweep
 from tpf_sci.design.vector import DesignError
-from tpf_sci.wiring import BLOCKS, block_fields
+from tpf_sci.wiring import block_fields
 
 __all__ = [
     "BLOCK_FIELDS",
@@ -30,7 +30,7 @@ __all__ = [
     "block_sweep",
     "follow_contour",
     "isoperformance_grid",
-    "source_fields",
+    "model_trades",
 ]
 
 #: Design fields available as block-parameter trades, and the block each acts on.
@@ -38,28 +38,25 @@ FIELD_BLOCKS = block_fields()
 BLOCK_FIELDS = tuple(FIELD_BLOCKS)
 
 
-def source_fields(model) -> dict[str, str]:
-    """Design fields of the model's added sources and filters -> ``"<block>.<parameter>"``
-    (`tpf_sci.model.sources.DisturbanceSource.fields`,
-    `tpf_sci.model.sources.OptionalFilter.fields`)."""
-    added = (*model.options.sources, *model.options.filters)
-    return {f: f"{s.name}.{p}" for s in added for f, p in s.fields.items()}
+def model_trades(model) -> dict[str, str]:
+    """Design field -> the block it trades, over every declaration of ``model`` (the built-in
+    blocks, `FIELD_BLOCKS`, then its added sources and filters: `TPFModel.specs`)."""
+    return block_fields(model.specs)
 
 
 def _block_params(model, field: str, variant_blocks: Sequence[str]) -> list[str]:
-    sources = source_fields(model)
-    if field in sources:
-        return [sources[field]]
-    if field not in FIELD_BLOCKS:
-        choices = (*BLOCK_FIELDS, *sources)
-        raise DesignError(f"{field!r} is not a block-parameter trade; choose from {choices}")
-    block = FIELD_BLOCKS[field]
-    if block not in variant_blocks:
-        raise DesignError(f"field {field!r} needs block {block!r} in the variant")
+    """``"<block>.<parameter>"`` a field sets in the variant (`tpf_sci.wiring.BlockSpec.trades`;
+    a tied block follows while the sensor-noise corner is tied to the optical control)."""
+    specs = model.specs
+    trades = block_fields(specs)
+    if field not in trades:
+        raise DesignError(f"{field!r} is not a block-parameter trade; choose from {tuple(trades)}")
+    if trades[field] not in variant_blocks:
+        raise DesignError(f"field {field!r} needs block {trades[field]!r} in the variant")
     tied = model.options.integrated.sensor_noise_corner_hz is None
     return [
         f"{b.name}.{p}"
-        for b in sorted(BLOCKS, key=lambda b: b.tied)
+        for b in sorted(specs, key=lambda b: b.tied)
         if field in b.trades and b.name in variant_blocks and (tied or not b.tied)
         for p in b.trades[field]
     ]
@@ -73,7 +70,7 @@ class TradeEvaluator:
     model : tpf_sci.model.simulation.TPFModel
     variant : str
         Table 7.3 model name; must contain the blocks of ``fields``.
-    fields : sequence of str, from `BLOCK_FIELDS` or the model's `source_fields`
+    fields : sequence of str, from `BLOCK_FIELDS` or the model's `model_trades`
     grid : FrequencyGrid or array, optional (default the model's converged grid)
     """
 

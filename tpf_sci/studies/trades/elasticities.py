@@ -2,7 +2,8 @@
 variant with respect to block fields and structural fields, all analytic.
 
 An elasticity of -0.5 means a 1 % increase of the parameter lowers that output's RMS by about
-0.5 %. Block fields (`BLOCK_FIELDS`: isolator corner, optical-control bandwidth) come from the
+0.5 %. Block fields (`BLOCK_FIELDS`: isolator corner, optical-control bandwidth; any added
+source's or filter's, `tpf_sci.studies.trades.block_trades.model_trades`) come from the
 cached cut (`TradeEvaluator`), structural fields (any numeric design/constants field that keeps
 the FE topology: truss modulus and density, element radius, mirror modulus...) from Nelson's
 eigen-sensitivities through `fe_rms_gradient`, whose derivatives are already per unit relative
@@ -17,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tpf_sci.design.vector import DesignError
-from tpf_sci.studies.trades.block_trades import BLOCK_FIELDS, FIELD_BLOCKS, TradeEvaluator
+from tpf_sci.studies.trades.block_trades import BLOCK_FIELDS, TradeEvaluator, model_trades
 from tpf_sci.studies.trades.fe import fe_rms_gradient, fe_sensitivities
 from tpf_sci.vocabulary import OUTPUTS, report_scale, report_unit
 
@@ -87,10 +88,11 @@ def elasticities(
     if len(set(fields)) != len(fields):
         raise DesignError(f"fields given twice in {list(fields)}")
     grid = model.grid if grid is None else grid
-    blocks = [f for f in fields if f in BLOCK_FIELDS]
-    structural = [f for f in fields if f not in BLOCK_FIELDS]
+    trades = model_trades(model)
+    blocks = [f for f in fields if f in trades]
+    structural = [f for f in fields if f not in trades]
     diagram_blocks = model.variant(variant).block_names
-    present = [f for f in blocks if FIELD_BLOCKS[f] in diagram_blocks]
+    present = [f for f in blocks if trades[f] in diagram_blocks]
     columns: dict[str, np.ndarray] = {}
     rms, names = None, None
     if structural:
