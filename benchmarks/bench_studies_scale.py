@@ -46,7 +46,8 @@ from tpf_sci.studies.trades.modulus_points import (
     study_lattice,
     variant_modulus_study,
 )
-from tpf_sci.studies.uncertainty import ReanalysisData, TPFUncertaintyModel, run_uncertainty
+from tpf_sci.studies.uncertainty import ReanalysisData, TPFUncertaintyModel
+from tpf_sci.studies.uncertainty_report import run_uncertainty
 
 VARIANT = "CL_ISO_ACS_SN_OC"
 

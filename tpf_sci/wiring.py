@@ -24,6 +24,7 @@ __all__ = [
     "KINDS",
     "OPTICS",
     "REQUIREMENT_FIELDS",
+    "UNCERTAIN_PARAMETERS",
     "BlockSpec",
     "block_fields",
     "non_structural_fields",
@@ -131,6 +132,16 @@ BLOCKS = (
         trades={"oc_bandwidth_hz": ("bandwidth_hz",)},
     ),
 )
+#: Uncertain parameters of `tpf_sci.studies.uncertainty` and what they change: a field some
+#: block sets as a parameter (`BlockSpec.parameters`), the sensor-noise factor (the ``noise``
+#: block's level), a field the blocks reading it are rebuilt for (`readers`), or a structural
+#: field (the FE model).
+UNCERTAIN_PARAMETERS = {
+    "modal_damping": "modal damping ratio of every flexible mode (plant zeta)",
+    "sensor_noise": "factor on the sensor-noise RMS levels (sn level; 1 = nominal)",
+    "wheel_speed_max_rpm": "upper end of the uniform wheel-speed range, rpm",
+    "truss_modulus": "truss Young's modulus, Pa (FE model regenerated per sample)",
+}
 #: Fields no block reads: the requirements (`tpf_sci.vocabulary`), out of the FE cache key.
 REQUIREMENT_FIELDS = ("requirement_opd", "requirement_dwt", "requirement_dbs")
 

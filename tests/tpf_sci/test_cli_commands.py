@@ -282,7 +282,7 @@ def test_uncertainty_options_reach_the_study(setup, tmp_path, capsys, monkeypatc
         seen.update(kw, dists=dists, n=n)
         return _Report()
 
-    monkeypatch.setattr("tpf_sci.studies.uncertainty.run_uncertainty", fake)
+    monkeypatch.setattr("tpf_sci.cli.run_uncertainty.run_uncertainty", fake)
     store = tmp_path / "store"
     argv = ["uncertainty", "--param", "truss_modulus=normal:7e10,1e9", "--variant", "OL",
             "--samples", "5", "--seed", "3", "--method", "lhs", "--backend", "serial",

@@ -146,12 +146,12 @@ def test_usage_errors_are_one_line_before_the_numerical_stack():
     [
         (
             ["sweep", "truss_modulus", "6e10", "8e10", "3"],
-            "tpf_sci.studies.trades.regeneration.cmd_sweep",
+            "tpf_sci.cli.run_sweep.cmd_sweep",
             "sweep: 3 points in",
         ),
         (
             ["uncertainty", "--samples", "7"],
-            "tpf_sci.studies.uncertainty.uncertainty_main",
+            "tpf_sci.cli.run_uncertainty.uncertainty_main",
             "uncertainty: 7 points in",
         ),
     ],

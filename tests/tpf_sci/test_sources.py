@@ -25,7 +25,7 @@ from tpf_sci.model.sources import (
 )
 from tpf_sci.structure.spacecraft import build_spacecraft
 from tpf_sci.studies.trades import block_sweep
-from tpf_sci.studies.uncertainty import run_uncertainty
+from tpf_sci.studies.uncertainty_report import run_uncertainty
 
 DESIGN, CONSTANTS = small_model()
 VARIANTS = ("OL", "CL_ISO_ACS_SN_OC")

@@ -11,13 +11,13 @@ import pytest
 
 from blocks.freqgrid import frequency_grid
 from blocks.performance import analyze
+from tpf_sci.cli.study import add_sweep_parser
 from tpf_sci.design.vector import DesignError
 from tpf_sci.model.presets import small_model
 from tpf_sci.model.simulation import build_model
 from tpf_sci.studies.trades import (
     BlockSweep,
     TradeEvaluator,
-    add_sweep_parser,
     fe_rms_gradient,
     fe_sensitivities,
     follow_contour,

@@ -15,15 +15,12 @@ import pytest
 
 from blocks.performance import analyze
 from blocks.uncertainty import LogNormal, Normal, UncertaintyError, Uniform
+from tpf_sci.cli.run_uncertainty import parse_params
+from tpf_sci.cli.study import add_uncertainty_parser
 from tpf_sci.design.vector import ConstantsVector, DesignVector, save_design
 from tpf_sci.model.integrated import OUTPUTS
-from tpf_sci.studies.uncertainty import (
-    ReanalysisData,
-    TPFUncertaintyModel,
-    add_uncertainty_parser,
-    parse_params,
-    run_uncertainty,
-)
+from tpf_sci.studies.uncertainty import ReanalysisData, TPFUncertaintyModel
+from tpf_sci.studies.uncertainty_report import run_uncertainty
 from tpf_sci.vocabulary import requirements
 
 DESIGN = DesignVector(n_bays=4, element_radius=0.01016, frame_width=1.0, frame_height=1.0)

@@ -13,15 +13,13 @@ them) and runs it:
   structural modes, which a stationary PSD cannot show); the sensor noise is off.
 
 The step ``dt`` sets the accuracy: about ``(2 pi f dt)^2 / 12`` relative per dynamic link at
-frequency ``f`` (see `blocks.timesim`). `simulate_main` is ``tpf-sci simulate``
-(`tpf_sci.cli.simulate`).
+frequency ``f`` (see `blocks.timesim`). ``tpf-sci simulate`` runs it
+(`tpf_sci.cli.run_simulate`).
 """
 
 from __future__ import annotations
 
-import argparse
 import csv
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -31,15 +29,14 @@ from blocks.timesim import TimeHistory, discretize
 from models.disturbances.assembly import WheelAssembly
 from models.disturbances.broadband import SpeedRange
 from models.disturbances.timehistory import SpeedProfile, harmonic_forces
-from tpf_sci.model.integrated import components_of
 from tpf_sci.model.simulation import TPFModel
 
 __all__ = [
     "DEFAULT_STEPS_PER_CYCLE",
     "VariantHistory",
     "parse_profile",
-    "simulate_main",
     "simulate_variant",
+    "top_frequency",
     "wheel_assembly",
 ]
 
@@ -116,7 +113,7 @@ def simulate_variant(
         raise ValueError(f"duration_s must be > 0 s, got {duration_s!r}")
     assembly = wheel_assembly(model) if assembly is None else assembly
     if dt is None:
-        dt = 1.0 / (DEFAULT_STEPS_PER_CYCLE * _top_frequency(model, assembly, profile))
+        dt = 1.0 / (DEFAULT_STEPS_PER_CYCLE * top_frequency(model, assembly, profile))
     diagram = model.variant(variant)
     driven = ["rwa"] if profile is not None else []
     sim = discretize(diagram, dt, driven=driven)
@@ -132,7 +129,7 @@ def simulate_variant(
     return VariantHistory(variant, history, profile.speed(history.t), dt)
 
 
-def _top_frequency(model: TPFModel, assembly: WheelAssembly, profile: SpeedProfile | None) -> float:
+def top_frequency(model: TPFModel, assembly: WheelAssembly, profile: SpeedProfile | None) -> float:
     top = model.constants.f_max_hz
     if profile is not None:
         h_max = max(
@@ -166,50 +163,6 @@ def parse_profile(text: str) -> SpeedProfile | None:
     except ValueError as exc:
         raise ValueError(f"--profile {text!r}: {exc}") from None
     raise ValueError(f"--profile {text!r}: use stochastic, constant:RPM or ramp:START:STOP:SECONDS")
-
-
-def simulate_main(args: argparse.Namespace) -> None:
-    """``tpf-sci simulate``: build the model, simulate, write npz, CSV and a figure."""
-    from blocks.execution import progress_bar
-    from tpf_sci.cli.main import _progress, _vectors
-    from tpf_sci.cli.outputs import check_output_dir
-    from tpf_sci.model.simulation import build_model
-
-    components_of(args.variant)
-    _check_options(args)
-    profile = parse_profile(args.profile)
-    duration = args.duration or (profile.t_s[-1] if profile and profile.t_s[-1] > 0 else None)
-    if duration is None:
-        raise ValueError("--duration is needed for this profile")
-    out = check_output_dir(args.out, "--out")
-    design, constants = _vectors(args)
-    model = build_model(design, constants, cache_dir=args.cache, progress=_progress(not args.quiet))
-    out.mkdir(exist_ok=True)
-    dt = args.dt or 1.0 / (DEFAULT_STEPS_PER_CYCLE * _top_frequency(model, wheel_assembly(model),
-                                                                    profile))  # fmt: skip
-    n_steps = max(1, round(duration / dt))
-    with progress_bar(n_steps, None if not args.quiet else False, "steps") as bar:
-        last = [0]
-
-        def tick(done: int) -> None:
-            bar.update(done - last[0])
-            last[0] = done
-
-        result = simulate_variant(model, args.variant, duration, profile, dt, args.seed,
-                                  args.record_every, tick, fade_in_s=args.fade_in)  # fmt: skip
-    paths = write_history(result, out)
-    print(f"wrote {', '.join(str(p) for p in paths)}")
-
-
-def _check_options(args: argparse.Namespace) -> None:
-    """Refuse option values that cannot mean anything, naming the option."""
-    for name, value in (("--duration", args.duration), ("--dt", args.dt)):
-        if value is not None and not (math.isfinite(value) and value > 0):
-            raise ValueError(f"{name} must be a positive number of seconds, got {value}")
-    if not (math.isfinite(args.fade_in) and args.fade_in >= 0):
-        raise ValueError(f"--fade-in must be >= 0 seconds, got {args.fade_in}")
-    if args.record_every < 1:
-        raise ValueError(f"--record-every must be >= 1, got {args.record_every}")
 
 
 def write_history(result: VariantHistory, out: Path) -> list[Path]:

@@ -26,6 +26,7 @@ import warnings
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from tpf_sci.cli.args import loaded_vectors, reporter
 from tpf_sci.cli.outputs import (
     OutputError,
     check_cache_dir,
@@ -34,7 +35,7 @@ from tpf_sci.cli.outputs import (
 )
 from tpf_sci.cli.progress import heartbeat
 from tpf_sci.design.validity import check_design
-from tpf_sci.design.vector import ConstantsVector, DesignError, DesignVector, load_design
+from tpf_sci.design.vector import DesignError
 from tpf_sci.model.variants import MODEL_NAMES, VariantError, components_of
 from tpf_sci.vocabulary import OUTPUTS
 
@@ -49,28 +50,11 @@ class CLIError(Exception):
     """A user error reported as one line."""
 
 
-def _progress(enabled: bool) -> Callable[[str], None] | None:
-    if not enabled:
-        return None
-
-    def say(message: str) -> None:
-        print(f"... {message}", file=sys.stderr, flush=True)
-
-    return say
-
-
 def _positive_int(text: str) -> int:
     value = int(text)
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
     return value
-
-
-def _vectors(args: argparse.Namespace) -> tuple[DesignVector, ConstantsVector]:
-    if getattr(args, "vectors", None) is None:
-        args.vectors = (DesignVector(), ConstantsVector()) if args.design is None else \
-            load_design(args.design)  # fmt: skip
-    return args.vectors
 
 
 def validate(args: argparse.Namespace) -> list[str]:
@@ -84,7 +68,7 @@ def validate(args: argparse.Namespace) -> list[str]:
         With ``--strict``, on the first warning.
     """
     check_cache_dir(getattr(args, "cache", None))
-    args.warnings = check_design(*_vectors(args))
+    args.warnings = check_design(*loaded_vectors(args))
     if args.warnings and getattr(args, "strict", False):
         raise CLIError(f"--strict: {args.warnings[0]}")
     for warning in args.warnings:
@@ -105,18 +89,18 @@ def _variants(args: argparse.Namespace) -> list[str]:
 
 
 def _simulate(args: argparse.Namespace, variants: Sequence[str]):
-    design, constants = _vectors(args)
+    design, constants = loaded_vectors(args)
     from tpf_sci.model.simulation import run_simulation
 
     return run_simulation(design, constants, variants=variants, cache_dir=args.cache,
-                          progress=_progress(not args.quiet))  # fmt: skip
+                          progress=reporter(not args.quiet))  # fmt: skip
 
 
 def _model(args: argparse.Namespace):
-    design, constants = _vectors(args)
+    design, constants = loaded_vectors(args)
     from tpf_sci.model.simulation import build_model
 
-    return build_model(design, constants, cache_dir=args.cache, progress=_progress(not args.quiet))
+    return build_model(design, constants, cache_dir=args.cache, progress=reporter(not args.quiet))
 
 
 def cmd_table(args: argparse.Namespace) -> None:
@@ -152,7 +136,7 @@ def cmd_mass(args: argparse.Namespace) -> None:
 def cmd_cmatrix(args: argparse.Namespace) -> None:
     if args.out:
         check_output_file(args.out, "--out", args.force)
-    design, constants = _vectors(args)
+    design, constants = loaded_vectors(args)
     from tpf_sci.optics.cmatrix_cache import cached_cmatrix
 
     C = cached_cmatrix(design, constants, args.cache)
@@ -186,7 +170,7 @@ def cmd_contributions(args: argparse.Namespace) -> None:
     model = _model(args)
     if args.by == "source":
         return _source_contributions(args, model, outputs)
-    with heartbeat(f"contributions of {args.variant}", _progress(not args.quiet)):
+    with heartbeat(f"contributions of {args.variant}", reporter(not args.quiet)):
         split = cmatrix_contributions(model, args.variant)
     if args.json:
         _print_json(args, {out: grouped_shares(split, out, args.by) for out in outputs})
@@ -199,7 +183,7 @@ def cmd_contributions(args: argparse.Namespace) -> None:
 def _source_contributions(args: argparse.Namespace, model, outputs: list[str]) -> None:
     from tpf_sci.model.sources import source_contributions
 
-    with heartbeat(f"contributions of {args.variant} by source", _progress(not args.quiet)):
+    with heartbeat(f"contributions of {args.variant} by source", reporter(not args.quiet)):
         split = source_contributions(model, args.variant)
     if args.json:
         _print_json(args, {out: split.to_json()[out] for out in outputs})
@@ -212,7 +196,7 @@ def cmd_elasticities(args: argparse.Namespace) -> None:
     model = _model(args)
     from tpf_sci.studies.trades import DEFAULT_FIELDS, elasticities
 
-    with heartbeat(f"elasticities of {args.variant}", _progress(not args.quiet)):
+    with heartbeat(f"elasticities of {args.variant}", reporter(not args.quiet)):
         e = elasticities(model, args.variant, args.fields or DEFAULT_FIELDS)
     if args.json:
         _print_json(args, {"variant": e.variant, "fields": list(e.fields),
@@ -237,7 +221,7 @@ def cmd_report(args: argparse.Namespace) -> None:
     from tpf_sci.analysis.report import mass_text, modes_text, table_json, table_text
 
     driven = NOMINAL if NOMINAL in variants else variants[-1]
-    with heartbeat(f"what drives {driven}", _progress(not args.quiet)):
+    with heartbeat(f"what drives {driven}", reporter(not args.quiet)):
         drivers = drivers_text(result.model, driven)
     notes = [f"warning: {w}" for w in args.warnings]
     text = "\n\n".join([
@@ -251,13 +235,13 @@ def cmd_report(args: argparse.Namespace) -> None:
     write_text_atomic(out / "report.txt", text + "\n")
     table = {**table_json(result), "warnings": list(args.warnings)}
     write_text_atomic(out / "table7_4.json", json.dumps(table, indent=2) + "\n")
-    paths = write_figures(result, out, _progress(not args.quiet))
+    paths = write_figures(result, out, reporter(not args.quiet))
     print(f"\nwrote {out / 'report.txt'}, {out / 'table7_4.json'} and {len(paths)} figures")
 
 
 def cmd_nastran_deck(args: argparse.Namespace) -> None:
     check_output_file(args.out, "--out", args.force)
-    design, constants = _vectors(args)
+    design, constants = loaded_vectors(args)
     from tpf_sci.cli.nastran import write_design_deck
 
     write_design_deck(args.out, design, constants)

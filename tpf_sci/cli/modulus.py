@@ -19,9 +19,8 @@ from functools import wraps
 from pathlib import Path
 from typing import Any
 
-from tpf_sci.cli.study import DEFAULT_VARIANT
 from tpf_sci.design.vector import DesignError
-from tpf_sci.model.variants import components_of
+from tpf_sci.model.variants import DEFAULT_VARIANT, components_of
 
 __all__ = [
     "MODULUS_POINTS",

@@ -1,5 +1,5 @@
 """The ``tpf-sci simulate`` parser (standard library only: usage errors come before the
-numerical stack is imported); the work is `tpf_sci.analysis.timedomain.simulate_main`."""
+numerical stack is imported); the work is `tpf_sci.cli.run_simulate.simulate_main`."""
 
 from __future__ import annotations
 
@@ -32,6 +32,6 @@ def add_simulate_parser(sub, common: argparse.ArgumentParser) -> argparse.Argume
 
 
 def _simulate(args: argparse.Namespace) -> None:
-    from tpf_sci.analysis.timedomain import simulate_main
+    from tpf_sci.cli.run_simulate import simulate_main
 
     simulate_main(args)

@@ -2,8 +2,7 @@
 
 Standard library only: ``tpf-sci --help`` and usage errors must not load the numerical stack.
 Each command checks its variant names, then imports and runs its implementation
-(`tpf_sci.studies.trades.regeneration.cmd_sweep`, `tpf_sci.studies.uncertainty.uncertainty_main`).
-`tpf_sci.studies.trades` and `tpf_sci.studies.uncertainty` re-export the names defined here.
+(`tpf_sci.cli.run_sweep.cmd_sweep`, `tpf_sci.cli.run_uncertainty.uncertainty_main`).
 """
 
 from __future__ import annotations
@@ -15,16 +14,16 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from tpf_sci.cli.args import loaded_vectors, reporter
 from tpf_sci.cli.outputs import check_output_dir
 from tpf_sci.cli.progress import heartbeat
 from tpf_sci.design.validity import check_design
-from tpf_sci.design.vector import ConstantsVector, DesignError, DesignVector, load_design
-from tpf_sci.model.variants import components_of
+from tpf_sci.design.vector import ConstantsVector, DesignError, DesignVector
+from tpf_sci.model.variants import DEFAULT_VARIANT, components_of
+from tpf_sci.wiring import UNCERTAIN_PARAMETERS
 
 __all__ = [
-    "DEFAULT_VARIANT",
     "MAX_SWEEP_POINTS",
-    "PARAMETERS",
     "add_sweep_parser",
     "add_uncertainty_parser",
     "sweep_endpoint_warnings",
@@ -32,16 +31,6 @@ __all__ = [
 
 #: Largest ``sweep`` N: every point is a new FE solve and analysis (minutes each, nominal).
 MAX_SWEEP_POINTS = 1000
-
-#: Variant analysed by default by ``uncertainty``: the full closed loop (Table 7.3's last model).
-DEFAULT_VARIANT = "CL_ISO_ACS_SN_OC"
-#: Uncertain parameters of `tpf_sci.studies.uncertainty` and what they change.
-PARAMETERS = {
-    "modal_damping": "modal damping ratio of every flexible mode (plant zeta)",
-    "sensor_noise": "factor on the sensor-noise RMS levels (sn level; 1 = nominal)",
-    "wheel_speed_max_rpm": "upper end of the uniform wheel-speed range, rpm",
-    "truss_modulus": "truss Young's modulus, Pa (FE model regenerated per sample)",
-}
 
 
 def add_sweep_parser(subparsers, common_parent_parser) -> argparse.ArgumentParser:
@@ -90,29 +79,18 @@ def _sweep(args: argparse.Namespace) -> None:
             raise DesignError(f"{name.upper()} must be a finite number, got {getattr(args, name)}")
     if args.out is not None:
         check_output_dir(args.out, "--out")
-    design, constants = _loaded(args)
+    design, constants = loaded_vectors(args)
     warnings = sweep_endpoint_warnings(design, constants, args.field, args.start, args.stop)
     if warnings and getattr(args, "strict", False):
         raise DesignError(f"--strict: {warnings[0]}")
     for warning in warnings:
         print(f"tpf-sci: warning: {warning}", file=sys.stderr)
     args.warnings = [*getattr(args, "warnings", []), *warnings]
-    from tpf_sci.studies.trades.regeneration import cmd_sweep
+    from tpf_sci.cli.run_sweep import cmd_sweep
 
-    say = None if args.quiet else _say
+    say = reporter(not args.quiet)
     with heartbeat(f"sweep of {args.field} over {args.n} value(s)", say):
         cmd_sweep(args)
-
-
-def _say(message: str) -> None:
-    print(f"... {message}", file=sys.stderr, flush=True)
-
-
-def _loaded(args: argparse.Namespace) -> tuple[DesignVector, ConstantsVector]:
-    """The vectors `tpf_sci.cli.main` loaded and validated, else those of ``--design``."""
-    if getattr(args, "vectors", None) is not None:
-        return args.vectors
-    return (DesignVector(), ConstantsVector()) if args.design is None else load_design(args.design)
 
 
 def sweep_endpoint_warnings(
@@ -158,9 +136,10 @@ def _at(design: DesignVector, constants: ConstantsVector, field: str, value: flo
 def add_uncertainty_parser(subparsers: Any, parents: Sequence[argparse.ArgumentParser] = ()):
     """Register ``uncertainty`` on an argparse subparsers object; returns the subparser.
 
-    Arguments: ``--param NAME=KIND:A,B[,C]`` (repeatable; NAME from `PARAMETERS`, KIND normal,
-    uniform, lognormal or triangular; default ``modal_damping=lognormal:<nominal>,0.3`` and
-    ``sensor_noise=uniform:0.5,1.5``), ``--variant`` (default `DEFAULT_VARIANT`), ``--samples``
+    Arguments: ``--param NAME=KIND:A,B[,C]`` (repeatable; NAME from
+    `tpf_sci.wiring.UNCERTAIN_PARAMETERS`, KIND normal, uniform, lognormal or triangular; default
+    ``modal_damping=lognormal:<nominal>,0.3`` and ``sensor_noise=uniform:0.5,1.5``),
+    ``--variant`` (default `tpf_sci.model.variants.DEFAULT_VARIANT`), ``--samples``
     (50), ``--seed`` (0), ``--method random|lhs``, ``--backend serial|processes[:N]|dask[:N]|
     tcp://host:port``, ``--store DIR`` (resumable chunk files), ``--chunk-size`` (4),
     ``--confidence`` (0.95), ``--interval wilson|clopper-pearson``, ``--no-first-order``,
@@ -168,7 +147,7 @@ def add_uncertainty_parser(subparsers: Any, parents: Sequence[argparse.ArgumentP
     reduced|full``, ``--json``,
     ``--no-progress``; and, unless given through ``parents``, ``--design FILE.toml``,
     ``--cache DIR``, ``--quiet``. Sets ``func`` to run
-    `tpf_sci.studies.uncertainty.uncertainty_main`.
+    `tpf_sci.cli.run_uncertainty.uncertainty_main`.
     """
     p = subparsers.add_parser(
         "uncertainty",
@@ -184,7 +163,8 @@ def add_uncertainty_parser(subparsers: Any, parents: Sequence[argparse.ArgumentP
     if "quiet" not in own:
         p.add_argument("--quiet", action="store_true", help="no progress messages")
     p.add_argument("--param", action="append", default=[], metavar="NAME=KIND:A,B",
-                   help=f"uncertain parameter (repeatable): NAME one of {sorted(PARAMETERS)}; "
+                   help="uncertain parameter (repeatable): NAME one of "
+                   f"{sorted(UNCERTAIN_PARAMETERS)}; "
                    "KIND:A,B one of normal:MEAN,STD, uniform:LOW,HIGH, lognormal:MEDIAN,"
                    "SIGMA, triangular:LOW,MODE,HIGH; default modal_damping=lognormal:"
                    "<nominal>,0.3 and sensor_noise=uniform:0.5,1.5")  # fmt: skip
@@ -218,6 +198,6 @@ def add_uncertainty_parser(subparsers: Any, parents: Sequence[argparse.ArgumentP
 
 def _uncertainty(args: argparse.Namespace) -> None:
     components_of(args.variant)
-    from tpf_sci.studies.uncertainty import uncertainty_main
+    from tpf_sci.cli.run_uncertainty import uncertainty_main
 
     uncertainty_main(args)

@@ -11,13 +11,24 @@ from collections.abc import Iterable, Mapping
 from tpf_sci.vocabulary import OUTPUTS
 from tpf_sci.wiring import optional_blocks
 
-__all__ = ["COMPONENTS", "MODEL_NAMES", "OUTPUTS", "VariantError", "components_of", "variant_name"]
+__all__ = [
+    "COMPONENTS",
+    "DEFAULT_VARIANT",
+    "MODEL_NAMES",
+    "OUTPUTS",
+    "VariantError",
+    "components_of",
+    "variant_name",
+]
 
 #: Table 7.3 model names, in the table's order.
 MODEL_NAMES = (
     "OL", "CL_ACS", "CL_OC", "CL_SN_OC", "CL_ACS_OC", "CL_ACS_SN_OC",
     "OL_ISO", "CL_ISO_ACS", "CL_ISO_OC", "CL_ISO_SN_OC", "CL_ISO_ACS_OC", "CL_ISO_ACS_SN_OC",
 )  # fmt: skip
+#: Variant the studies analyse by default (``uncertainty``, ``modulus-study``): the full closed
+#: loop, Table 7.3's last model.
+DEFAULT_VARIANT = MODEL_NAMES[-1]
 _TOKENS = optional_blocks()
 #: Optional components, in name order (`tpf_sci.wiring.BLOCKS`).
 COMPONENTS = tuple(_TOKENS.values())

@@ -20,12 +20,16 @@ except ImportError as exc:  # pragma: no cover - exercised by hiding the module 
         "Explorer.widget needs ipywidgets: pip install 'tpf-sci[explore]' (make run's "
         "environment has it); without it, Explorer.figure(**fields) draws the same panels"
     ) from exc
+from typing import TYPE_CHECKING
+
 from IPython.display import display
 
 from blocks.errors import PerformanceError
 from tpf_sci.design.vector import DesignError
 from tpf_sci.model.integrated import MODEL_NAMES, OUTPUTS
-from tpf_sci.studies.explore import ExploreField, Explorer
+
+if TYPE_CHECKING:  # annotations only: `Explorer.widget` imports this module
+    from tpf_sci.studies.explore import ExploreField, Explorer
 
 __all__ = ["ExplorerWidget"]
 

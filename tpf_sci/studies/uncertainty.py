@@ -1,7 +1,7 @@
 """Uncertainty analysis of the TPF SCI integrated model: distribution of each RMS output.
 
-Uncertain parameters (`PARAMETERS`), each mapped onto the integrated diagram of
-`tpf_sci.model.simulation.build_model`:
+Uncertain parameters (`tpf_sci.wiring.UNCERTAIN_PARAMETERS`), each mapped onto the integrated
+diagram of `tpf_sci.model.simulation.build_model`:
 
 - ``modal_damping``: modal damping ratio of every flexible mode (the plant's ``zeta``);
 - ``sensor_noise``: factor on the sensor-noise RMS levels (the ``sn`` source's ``level``;
@@ -25,15 +25,13 @@ evaluation is exactly that of `run_simulation`. `TPFUncertaintyModel.gradient` g
 gradient (`blocks.sensitivity.rms_gradient`) for damping and sensor noise and central differences
 for the wheel speed and the truss modulus, for first-order propagation.
 
-The command line (`add_uncertainty_parser`, `uncertainty_main`) prints, per output, the Monte
-Carlo mean and standard deviation, the first-order ones, and the probability of meeting the
-requirement (Table 4.1) with its confidence interval.
+The study (Monte Carlo and first-order propagation, probabilities of meeting the requirements) is
+`tpf_sci.studies.uncertainty_report.run_uncertainty`; the command line
+`tpf_sci.cli.run_uncertainty`.
 """
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
 import tempfile
 from collections.abc import Mapping, Sequence
@@ -42,40 +40,19 @@ from typing import Any
 
 import numpy as np
 
-from blocks.execution import Backend, make_backend
 from blocks.freqgrid import ZETA_FLOOR, model_poles
 from blocks.performance import analyze
 from blocks.sensitivity import rms_gradient
 from blocks.studies import fingerprint
-from blocks.uncertainty import (
-    Distribution,
-    FirstOrderResult,
-    MonteCarloResult,
-    ProbabilityEstimate,
-    UncertaintyError,
-    first_order,
-    monte_carlo,
-    parse_distribution,
-    probability_of_meeting,
-)
-from tpf_sci.cli.study import DEFAULT_VARIANT, PARAMETERS, add_uncertainty_parser
+from blocks.uncertainty import UncertaintyError
 from tpf_sci.design.diagnose import user_terms
-from tpf_sci.design.vector import ConstantsVector, DesignVector
 from tpf_sci.model.integrated import components_of, select_variant
+from tpf_sci.model.variants import DEFAULT_VARIANT
 from tpf_sci.studies.lattice import GridLattice, on_lattice
-from tpf_sci.vocabulary import OUTPUTS, report_scale, requirements
-from tpf_sci.wiring import BLOCKS, readers
+from tpf_sci.vocabulary import OUTPUTS
+from tpf_sci.wiring import BLOCKS, UNCERTAIN_PARAMETERS, readers
 
-__all__ = [
-    "DEFAULT_VARIANT",
-    "PARAMETERS",
-    "ReanalysisData",
-    "TPFUncertaintyModel",
-    "UncertaintyReport",
-    "add_uncertainty_parser",
-    "run_uncertainty",
-    "uncertainty_main",
-]
+__all__ = ["ReanalysisData", "TPFUncertaintyModel", "model_fingerprint"]
 
 #: Fields sampled as a block parameter in place (`tpf_sci.wiring.BlockSpec.parameters`).
 _IN_PLACE = {f: (b.name, p) for b in BLOCKS for f, p in b.parameters.items()}
@@ -132,7 +109,7 @@ class TPFUncertaintyModel:
     Parameters
     ----------
     variant : str
-        Model variant (Table 7.3 name), default `DEFAULT_VARIANT`.
+        Model variant (Table 7.3 name), default `tpf_sci.model.variants.DEFAULT_VARIANT`.
     shared_grid : bool
         A sample that needs a new grid gets a graded grid on a lattice of fixed limits (the
         nominal grid's widened by `LATTICE_WIDENING`) and spacing (the sample's lightest damping
@@ -154,9 +131,10 @@ class TPFUncertaintyModel:
     def check(self, names: Sequence[str]) -> None:
         """Raise `UncertaintyError` for unknown parameters or ones the variant ignores."""
         for name in names:
-            if name not in PARAMETERS:
+            if name not in UNCERTAIN_PARAMETERS:
                 raise UncertaintyError(
-                    f"unknown uncertain parameter {name!r}; choose from {sorted(PARAMETERS)}"
+                    f"unknown uncertain parameter {name!r}; "
+                    f"choose from {sorted(UNCERTAIN_PARAMETERS)}"
                 )
         if "sensor_noise" in names and _NOISE not in components_of(self.variant):
             raise UncertaintyError(
@@ -321,251 +299,3 @@ def model_fingerprint(model: Any) -> str:
             "grid": np.asarray(model.grid.f_hz, dtype=float),
         }
     )
-
-
-@dataclass(frozen=True)
-class UncertaintyReport:
-    """Monte Carlo and first-order results with the probability of meeting each requirement.
-
-    Attributes
-    ----------
-    variant : str
-    monte_carlo : MonteCarloResult
-    first_order : FirstOrderResult or None
-    requirements : dict of str to float
-        RMS requirement per output, SI.
-    probability : dict of str to ProbabilityEstimate
-        Monte Carlo probability of meeting each requirement, and ``"all"`` (every output at once).
-    """
-
-    variant: str
-    monte_carlo: MonteCarloResult
-    first_order: FirstOrderResult | None
-    requirements: dict[str, float]
-    probability: dict[str, ProbabilityEstimate]
-
-    def agreement(self) -> dict[str, tuple[float, float]]:
-        """Per output, (FO mean / MC mean - 1, FO std / MC std - 1)."""
-        if self.first_order is None:
-            return {}
-        mc_mean, mc_std = self.monte_carlo.mean(), self.monte_carlo.std()
-        return {
-            o: (
-                self.first_order.mean[o] / float(mc_mean[o]) - 1.0,
-                self.first_order.std[o] / float(mc_std[o]) - 1.0 if mc_std[o] > 0 else math.nan,
-            )
-            for o in OUTPUTS
-        }
-
-    def to_json(self) -> dict:
-        """Plain-data form (SI units)."""
-        mc_mean, mc_std = self.monte_carlo.mean(), self.monte_carlo.std()
-        fo = self.first_order
-        rows = {}
-        for o in OUTPUTS:
-            p = self.probability[o]
-            rows[o] = {
-                "requirement": self.requirements[o],
-                "mc_mean": float(mc_mean[o]),
-                "mc_std": float(mc_std[o]),
-                "fo_mean": None if fo is None else fo.mean[o],
-                "fo_std": None if fo is None else fo.std[o],
-                "p_meet": p.probability,
-                "p_meet_ci": [p.low, p.high],
-                "fo_p_meet": None
-                if fo is None
-                else fo.probability_of_meeting({o: self.requirements[o]})[o],
-            }
-        allp = self.probability["all"]
-        return {
-            "variant": self.variant,
-            "n_samples": self.monte_carlo.n,
-            "confidence": allp.confidence,
-            "interval": allp.method,
-            "outputs": rows,
-            "p_meet_all": allp.probability,
-            "p_meet_all_ci": [allp.low, allp.high],
-        }
-
-    def text(self) -> str:
-        """A table in thesis units (nm, nrad, um)."""
-        head = (
-            f"Uncertainty of {self.variant}: {self.monte_carlo.n} Monte Carlo samples"
-            f" ({100 * self.probability['all'].confidence:g}% {self.probability['all'].method}"
-            " intervals)"
-        )
-        cols = f"{'output':8} {'req':>8} {'MC mean':>9} {'MC std':>9} {'FO mean':>9} {'FO std':>9}"
-        lines = [head, cols + f" {'P(meet) [CI]':>24} {'FO P':>6}"]
-        data = self.to_json()["outputs"]
-        for o in OUTPUTS:
-            r, s = data[o], report_scale(o)
-            fo = [
-                f"{r[k] * s:9.4g}" if r[k] is not None else f"{'-':>9}"
-                for k in ("fo_mean", "fo_std")
-            ]
-            fop = f"{r['fo_p_meet']:6.3f}" if r["fo_p_meet"] is not None else f"{'-':>6}"
-            lines.append(
-                f"{o:8} {r['requirement'] * s:8.4g} {r['mc_mean'] * s:9.4g} "
-                f"{r['mc_std'] * s:9.4g} {fo[0]} {fo[1]} "
-                f"{r['p_meet']:8.3f} [{r['p_meet_ci'][0]:.3f}, {r['p_meet_ci'][1]:.3f}] {fop}"
-            )
-        lines.append(f"all outputs: P(meet) = {self.probability['all']}")
-        lines.append("units: OPD and DBS in nm and um, DWT in nrad")
-        return "\n".join(lines)
-
-
-def run_uncertainty(
-    distributions: Mapping[str, Distribution],
-    n_samples: int,
-    *,
-    model: Any = None,
-    design: DesignVector | None = None,
-    constants: ConstantsVector | None = None,
-    variant: str = DEFAULT_VARIANT,
-    seed: int = 0,
-    method: str = "random",
-    backend: Backend | None = None,
-    store_dir: str | None = None,
-    chunk_size: int = 4,
-    with_first_order: bool = True,
-    confidence: float = 0.95,
-    interval: str = "wilson",
-    progress: bool | None = None,
-    cache_dir: str | None = None,
-    points_per_bandwidth: float | None = None,
-    truss_method: str = "reduced",
-    check_stability: bool = True,
-) -> UncertaintyReport:
-    """Monte Carlo (and first-order) uncertainty of every RMS output of one variant.
-
-    Parameters
-    ----------
-    distributions : mapping of parameter name to Distribution
-        Keys from `PARAMETERS`.
-    n_samples : int
-        Monte Carlo sample count.
-    model : TPFModel, optional
-        The nominal model; built from ``design``, ``constants`` (and ``points_per_bandwidth``,
-        ``cache_dir``) when not given.
-    variant, seed, method, backend, store_dir, chunk_size, progress :
-        See `blocks.uncertainty.monte_carlo` (``store_dir`` makes the study resumable).
-    with_first_order : bool
-        Also propagate to first order with the gradients at the parameter means.
-    truss_method : {"reduced", "full"}
-        How a ``truss_modulus`` sample is analysed: reduced-basis reanalysis (default) or a new
-        FE solve per sample.
-    check_stability : bool
-        Check every sample's closed-loop poles (`TPFUncertaintyModel`).
-    confidence, interval :
-        Confidence level and interval (``"wilson"`` or ``"clopper-pearson"``) of the
-        probabilities of meeting the requirements.
-    """
-    func = TPFUncertaintyModel(variant, check_stability=check_stability)
-    func.check(list(distributions))
-    if model is None:
-        from tpf_sci.model.simulation import SimulationOptions, build_model
-
-        opts = (
-            SimulationOptions()
-            if points_per_bandwidth is None
-            else SimulationOptions(points_per_bandwidth=points_per_bandwidth)
-        )
-        model = build_model(design, constants, options=opts, cache_dir=cache_dir)
-    if truss_method not in ("reduced", "full"):
-        raise UncertaintyError(f"truss_method must be 'reduced' or 'full', got {truss_method!r}")
-    shared = model
-    if "truss_modulus" in distributions and truss_method == "reduced":
-        from tpf_sci.studies.trades.modulus_points import ModulusData
-
-        # the basis rows at the plant's nodes only: megabytes to broadcast, not the full basis
-        shared = ModulusData.from_reanalysis(ReanalysisData.build(model, cache_dir=cache_dir))
-    mc = monte_carlo(
-        func,
-        distributions,
-        n_samples,
-        shared=shared,
-        seed=seed,
-        method=method,
-        backend=backend,
-        store_dir=store_dir,
-        chunk_size=chunk_size,
-        progress=progress,
-        shared_fingerprint=f"{model_fingerprint(model)}:{truss_method}",
-    )
-    fo = (
-        first_order(func, distributions, gradient=func.gradient, shared=shared)
-        if (with_first_order)
-        else None
-    )
-    reqs = requirements(model.constants)
-    prob = mc.probability_of_meeting(reqs, confidence, interval)
-    ratio = np.max([mc.outputs[o] / reqs[o] for o in OUTPUTS], axis=0)
-    prob["all"] = probability_of_meeting(ratio, 1.0, confidence, interval)
-    return UncertaintyReport(variant, mc, fo, reqs, prob)
-
-
-# ---------------------------------------------------------------------------------------------
-# command line
-
-
-def parse_params(specs: Sequence[str], constants: ConstantsVector) -> dict[str, Distribution]:
-    """``NAME=KIND:A,B`` specifications -> distributions (defaults when none given)."""
-    if not specs:
-        specs = [
-            f"modal_damping=lognormal:{constants.modal_damping},0.3",
-            "sensor_noise=uniform:0.5,1.5",
-        ]
-    out = {}
-    for spec in specs:
-        name, sep, dist = spec.partition("=")
-        name = name.strip()
-        if not sep or not name:
-            raise UncertaintyError(f"--param must be NAME=KIND:A,B, got {spec!r}")
-        if name not in PARAMETERS:
-            raise UncertaintyError(
-                f"unknown uncertain parameter {name!r}; choose from {sorted(PARAMETERS)}"
-            )
-        if name in out:
-            raise UncertaintyError(f"parameter {name!r} given twice")
-        out[name] = parse_distribution(dist)
-    return out
-
-
-def uncertainty_main(args: argparse.Namespace) -> None:
-    """Run the ``uncertainty`` subcommand (arguments: see `add_uncertainty_parser`)."""
-    from tpf_sci.design.vector import load_design
-
-    design, constants = (
-        load_design(args.design) if args.design else (DesignVector(), ConstantsVector())
-    )
-    if args.samples < 2:
-        raise UncertaintyError(f"--samples must be >= 2, got {args.samples}")
-    dists = parse_params(args.param, constants)
-    backend = make_backend(args.backend)
-    try:
-        report = run_uncertainty(
-            dists,
-            args.samples,
-            design=design,
-            constants=constants,
-            variant=args.variant,
-            seed=args.seed,
-            method=args.method,
-            backend=backend,
-            store_dir=args.store,
-            chunk_size=args.chunk_size,
-            with_first_order=not args.no_first_order,
-            confidence=args.confidence,
-            interval=args.interval,
-            progress=False if (args.no_progress or args.quiet) else None,
-            cache_dir=args.cache,
-            points_per_bandwidth=args.points_per_bandwidth,
-            truss_method=args.truss_method,
-        )
-    finally:
-        backend.close()
-    if args.json:
-        warnings = list(getattr(args, "warnings", []))
-        print(json.dumps({**report.to_json(), "warnings": warnings}, indent=2))
-    else:
-        print(report.text())

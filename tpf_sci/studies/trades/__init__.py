@@ -55,7 +55,6 @@ from tpf_sci.studies.trades.modulus_points import (
 )
 from tpf_sci.studies.trades.regeneration import (
     RegenerationSweep,
-    add_sweep_parser,
     design_sweep,
     taper_design,
     taper_sweep,
@@ -81,7 +80,6 @@ __all__ = [
     "SweepResult",
     "TradeEvaluator",
     "VariantModulusStudy",
-    "add_sweep_parser",
     "block_sweep",
     "design_sweep",
     "edge_crossings",

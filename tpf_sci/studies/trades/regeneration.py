@@ -3,27 +3,23 @@
 `taper_sweep` is thesis 7.2.2 (Fig. 7-13): square truss sections with a symmetric linear taper
 (`DesignVector.tapered`), the rod radius rescaled uniformly so that the truss mass equals the
 untapered truss's exactly (the thesis: "constant total truss mass"). `design_sweep` sweeps any
-numeric field (block fields on a cached cut, without regeneration); ``add_sweep_parser``
-registers ``tpf-sci sweep FIELD START STOP N``.
+numeric field (block fields on a cached cut, without regeneration); ``tpf-sci sweep FIELD START
+STOP N`` runs it (`tpf_sci.cli.run_sweep`).
 """
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from blocks.atomic import write_text_atomic
-from tpf_sci.cli.study import add_sweep_parser
 from tpf_sci.design.vector import ConstantsVector, DesignError, DesignVector, uniform
 from tpf_sci.studies.trades.block_trades import BLOCK_FIELDS, block_sweep
 from tpf_sci.studies.trades.fe import scaled
 
-__all__ = ["RegenerationSweep", "add_sweep_parser", "design_sweep", "taper_design", "taper_sweep"]
+__all__ = ["RegenerationSweep", "design_sweep", "field_values", "taper_design", "taper_sweep"]
 
 
 @dataclass(frozen=True)
@@ -64,7 +60,15 @@ def taper_design(taper: float, base: DesignVector | None = None, constants=None)
     return tapered.replace(element_radius=uniform(r, base.n_bays))
 
 
-def _values_of(design, constants, field: str, value: float):
+def field_values(design, constants, field: str, value: float):
+    """``(design, constants)`` with one numeric field set to ``value`` (a vector field scaled by
+    it, `tpf_sci.studies.trades.fe.scaled`).
+
+    Raises
+    ------
+    DesignError
+        An unknown or non-numeric field.
+    """
     for vec, kind in ((design, "d"), (constants, "c")):
         if hasattr(vec, field):
             current = getattr(vec, field)
@@ -112,7 +116,7 @@ def design_sweep(
         if field == "taper":
             d, c = taper_design(value, design, constants), constants
         else:
-            d, c = _values_of(design, constants, field, value)
+            d, c = field_values(design, constants, field, value)
         res = run_simulation(
             d, c, variants=variants, options=options, cache_dir=cache_dir, progress=progress
         )
@@ -153,37 +157,3 @@ def taper_sweep(
 ) -> RegenerationSweep:
     """Thesis Fig. 7-13: first flexible mode and optical metrics versus taper (0-60 %)."""
     return design_sweep("taper", tapers, **kw)
-
-
-def cmd_sweep(args: argparse.Namespace) -> None:
-    """Run the ``sweep`` command."""
-    from tpf_sci.design.vector import load_design
-
-    if args.n < 1:
-        raise DesignError(f"N must be >= 1, got {args.n}")
-    design, constants = (
-        (DesignVector(), ConstantsVector()) if args.design is None else load_design(args.design)
-    )
-    if args.field != "taper":
-        _values_of(design, constants, args.field, args.start)
-    variants = args.sweep_variants or ["CL_ISO_ACS_SN_OC"]
-    res = design_sweep(
-        args.field,
-        np.linspace(args.start, args.stop, args.n),
-        design,
-        constants,
-        variants,
-        getattr(args, "cache", None),
-    )
-    data = {**res.to_json(), "warnings": list(getattr(args, "warnings", []))}
-    if args.out is not None:
-        args.out.mkdir(parents=True, exist_ok=True)
-        write_text_atomic(args.out / "sweep.json", json.dumps(data, indent=2))
-    if args.json:
-        print(json.dumps(data, indent=2))
-        return
-    print(f"{'value':>12} {'f1 [Hz]':>9} " + " ".join(f"{v + ':OPD13':>22}" for v in variants))
-    k = res.output_names.index("OPD13")
-    for i, value in enumerate(res.values):
-        row = " ".join(f"{res.rms[v][i, k] * 1e9:19.4f} nm" for v in variants)
-        print(f"{value:12.6g} {res.first_flexible_hz[i]:9.4f} {row}")
