@@ -24,7 +24,8 @@ import numpy as np
 
 from models.structure import Modes, assemble, mass_properties, reduce, solve_modes
 from tpf_sci.design.vector import ConstantsVector, DesignVector
-from tpf_sci.structure.spacecraft import build_spacecraft, mode_table
+from tpf_sci.structure.mode_shapes import mode_table
+from tpf_sci.structure.spacecraft import build_spacecraft
 
 THESIS_MASS = {
     "truss": 585.0,

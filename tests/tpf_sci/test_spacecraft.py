@@ -11,13 +11,9 @@ from models.structure import Modes, mass_properties
 from tpf_sci.design.layout import CRITICAL_NODES, critical_points
 from tpf_sci.design.vector import ConstantsVector, DesignError, DesignVector
 from tpf_sci.structure.mirrors import mirror_mesh
+from tpf_sci.structure.mode_shapes import describe_mode, mode_table
 from tpf_sci.structure.plots import plot_mirror_mesh, plot_mode_shape, plot_model
-from tpf_sci.structure.spacecraft import (
-    StructureOptions,
-    build_spacecraft,
-    describe_mode,
-    mode_table,
-)
+from tpf_sci.structure.spacecraft import StructureOptions, build_spacecraft
 
 
 def test_mass_breakdown_vs_table_7_2_and_fe(nominal_spacecraft):

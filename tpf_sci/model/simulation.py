@@ -54,7 +54,8 @@ from tpf_sci.optics.cmatrix import Cmatrix
 from tpf_sci.optics.cmatrix_cache import cached_cmatrix
 from tpf_sci.structure.fe_cache import FESolution, fe_solution
 from tpf_sci.structure.fe_cache import cache_dir as fe_cache_dir
-from tpf_sci.structure.spacecraft import Spacecraft, StructureOptions, build_spacecraft, mode_table
+from tpf_sci.structure.mode_shapes import mode_table
+from tpf_sci.structure.spacecraft import Spacecraft, StructureOptions, build_spacecraft
 from tpf_sci.vocabulary import OUTPUTS, sensor_noise_level
 from tpf_sci.wiring import BLOCKS, BlockSpec
 

@@ -14,7 +14,8 @@ from matplotlib.figure import Figure
 from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
 
 from tpf_sci.structure.mirrors import MirrorMesh
-from tpf_sci.structure.spacecraft import Spacecraft, describe_mode
+from tpf_sci.structure.mode_shapes import describe_mode
+from tpf_sci.structure.spacecraft import Spacecraft
 
 __all__ = ["plot_mirror_mesh", "plot_mode_shape", "plot_mode_views", "plot_model"]
 
