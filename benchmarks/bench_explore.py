@@ -56,8 +56,9 @@ def reference(explorer: Explorer, structural: bool) -> np.ndarray:
     design, constants = explorer.design()
     if structural:  # a new FE solution (empty cache; the Cmatrix does not change)
         with tempfile.TemporaryDirectory() as cache:
-            result = run_simulation(design, constants, explorer.model.cmatrix,
-                                    variants=[VARIANT], cache_dir=cache)  # fmt: skip
+            result = run_simulation(
+                design, constants, explorer.model.cmatrix, variants=[VARIANT], cache_dir=cache
+            )
         return np.array([result.rms(VARIANT, o) for o in OUTPUTS])
     diagram = select_variant(explorer._full(), VARIANT)
     perf = analyze(diagram, explorer._grid, outputs=OUTPUTS, check_stability=False)
@@ -70,19 +71,27 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=6, help="updates timed per field")
     ap.add_argument("--cache", default=None)
     args = ap.parse_args()
-    print(f"load {os.getloadavg()[0]:.2f} (1-min average); OPENBLAS_NUM_THREADS="
-          f"{os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}")  # fmt: skip
+    print(
+        f"load {os.getloadavg()[0]:.2f} (1-min average); OPENBLAS_NUM_THREADS="
+        f"{os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}"
+    )
     d, c = small_model() if args.small else (DesignVector(), ConstantsVector())
     model, m_cpu, m_wall = cpu(lambda: build_model(d, c, cache_dir=args.cache))
-    print(f"build_model (FE and Cmatrix cached): {m_cpu:.2f} s CPU, {m_wall:.2f} s wall; "
-          f"grid {len(model.grid)} points, {model.solution.modes.n_modes} modes")  # fmt: skip
+    print(
+        f"build_model (FE and Cmatrix cached): {m_cpu:.2f} s CPU, {m_wall:.2f} s wall; "
+        f"grid {len(model.grid)} points, {model.solution.modes.n_modes} modes"
+    )
     _, b_cpu, b_wall = cpu(lambda: Explorer(model, VARIANT, structural=False))
     print(f"Explorer(structural=False): {b_cpu:.2f} s CPU, {b_wall:.2f} s wall")
     ex, s_cpu, s_wall = cpu(lambda: Explorer(model, VARIANT, cache_dir=args.cache))
-    print(f"Explorer (with the truss+mirror basis from the cache): {s_cpu:.2f} s CPU, "
-          f"{s_wall:.2f} s wall")  # fmt: skip
-    print(f"{'field':22} {'kind':10} {'median CPU':>10} {'max CPU':>8} {'wall':>7} "
-          f"{'reference CPU':>13} {'ratio':>6} {'max rel diff':>12}")  # fmt: skip
+    print(
+        f"Explorer (with the truss+mirror basis from the cache): {s_cpu:.2f} s CPU, "
+        f"{s_wall:.2f} s wall"
+    )
+    print(
+        f"{'field':22} {'kind':10} {'median CPU':>10} {'max CPU':>8} {'wall':>7} "
+        f"{'reference CPU':>13} {'ratio':>6} {'max rel diff':>12}"
+    )
     for field, pair in VALUES.items():
         kind = ex.fields[field].kind
         times, walls = [], []
@@ -94,16 +103,20 @@ def main() -> None:
         structural = kind == "structural"
         ref, r_cpu, _ = cpu(lambda s=structural: reference(ex, s))
         diff = np.max(np.abs(np.array([ex.rms[o] for o in OUTPUTS]) / ref - 1))
-        print(f"{field:22} {kind:10} {np.median(times):10.3f} {max(times):8.3f} "
-              f"{np.median(walls):7.3f} {r_cpu:13.2f} {r_cpu / np.median(times):6.0f} "
-              f"{diff:12.2e}")  # fmt: skip
+        print(
+            f"{field:22} {kind:10} {np.median(times):10.3f} {max(times):8.3f} "
+            f"{np.median(walls):7.3f} {r_cpu:13.2f} {r_cpu / np.median(times):6.0f} "
+            f"{diff:12.2e}"
+        )
         ex.reset()
     _, i_cpu, _ = cpu(lambda: ex.figure("OPD13", contributions=False))
     print(f"first figure (imports matplotlib): {i_cpu:.2f} s CPU")
     _, f_cpu, f_wall = cpu(lambda: ex.figure("OPD13", contributions=False))
     _, g_cpu, g_wall = cpu(lambda: ex.figure("OPD13", contributions=True))
-    print(f"figure: {f_cpu:.2f} s CPU ({f_wall:.2f} s wall); with node/axis shares "
-          f"{g_cpu:.2f} s CPU ({g_wall:.2f} s wall)")  # fmt: skip
+    print(
+        f"figure: {f_cpu:.2f} s CPU ({f_wall:.2f} s wall); with node/axis shares "
+        f"{g_cpu:.2f} s CPU ({g_wall:.2f} s wall)"
+    )
 
 
 if __name__ == "__main__":

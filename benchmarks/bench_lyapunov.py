@@ -35,17 +35,23 @@ def main() -> None:
     constants = ConstantsVector(f_max_hz=args.f_max)
     exact = build_model(DesignVector(), constants, cache_dir=args.cache)
     fitted = build_model(
-        DesignVector(), constants, options=SimulationOptions(disturbance_psd="shaping"),
+        DesignVector(),
+        constants,
+        options=SimulationOptions(disturbance_psd="shaping"),
         cache_dir=args.cache,
-    )  # fmt: skip
+    )
     start = time.perf_counter()
     ex = analyze_variants({n: exact.variant(n) for n in args.variants}, exact.grid)
     fi = analyze_variants({n: fitted.variant(n) for n in args.variants}, fitted.grid)
     wall = time.perf_counter() - start
-    print(f"frequency domain, {len(args.variants)} variants x 2: {wall:.1f} s wall; "
-          f"grids {len(exact.grid)}, {len(fitted.grid)}")  # fmt: skip
-    print(f"{'variant':<18}{'states':>7}{'filter err':>12}{'lyap vs fd':>12}"
-          f"{'wall s':>9}{'cpu s':>9}{'residual':>10}")  # fmt: skip
+    print(
+        f"frequency domain, {len(args.variants)} variants x 2: {wall:.1f} s wall; "
+        f"grids {len(exact.grid)}, {len(fitted.grid)}"
+    )
+    print(
+        f"{'variant':<18}{'states':>7}{'filter err':>12}{'lyap vs fd':>12}"
+        f"{'wall s':>9}{'cpu s':>9}{'residual':>10}"
+    )
     for name in args.variants:
         wall, cpu = time.perf_counter(), time.process_time()
         ly = lyapunov_rms(fitted.variant(name), marginal="drop", realization="assemble")
@@ -53,8 +59,11 @@ def main() -> None:
         n_states = _states(fitted.variant(name))
         acc = np.max(np.abs(fi[name].rms / ex[name].rms - 1))
         agree = np.max(np.abs(ly.rms / fi[name].rms - 1))
-        print(f"{name:<18}{n_states:>7}{acc:>12.2e}{agree:>12.2e}{wall:>9.1f}{cpu:>9.1f}"
-              f"{ly.residual:>10.1e}", flush=True)  # fmt: skip
+        print(
+            f"{name:<18}{n_states:>7}{acc:>12.2e}{agree:>12.2e}{wall:>9.1f}{cpu:>9.1f}"
+            f"{ly.residual:>10.1e}",
+            flush=True,
+        )
     print(f"load average {os.getloadavg()}")
 
 

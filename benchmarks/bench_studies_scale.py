@@ -108,8 +108,10 @@ def main() -> None:
     finally:
         backend.close()
     print(f"{args.points}-point modulus study of {VARIANT} on {args.backend}: {clock}")
-    print(f"  first mode {study.first_hz[0]:.4f}-{study.first_hz[-1]:.4f} Hz; OPD13 "
-          f"{1e9 * study.rms[0, 1]:.2f}-{1e9 * study.rms[-1, 1]:.2f} nm")  # fmt: skip
+    print(
+        f"  first mode {study.first_hz[0]:.4f}-{study.first_hz[-1]:.4f} Hz; OPD13 "
+        f"{1e9 * study.rms[0, 1]:.2f}-{1e9 * study.rms[-1, 1]:.2f} nm"
+    )
     if args.check:
         accuracy(model, shared, study, args.check)
     if args.mc:
@@ -153,9 +155,16 @@ def monte_carlo(model, data, args) -> None:
     clock = Clock()
     try:
         report = run_uncertainty(
-            dists, args.mc, model=model, variant=VARIANT, backend=backend, progress=False,
-            chunk_size=10, with_first_order=False, check_stability=args.mc_stability,
-        )  # fmt: skip
+            dists,
+            args.mc,
+            model=model,
+            variant=VARIANT,
+            backend=backend,
+            progress=False,
+            chunk_size=10,
+            with_first_order=False,
+            check_stability=args.mc_stability,
+        )
     finally:
         backend.close()
     print(f"{args.mc}-sample Monte Carlo of {VARIANT} on {args.backend}: {clock}")
@@ -167,8 +176,11 @@ def monte_carlo(model, data, args) -> None:
 def stability_at_extremes(mc, data) -> None:
     """Closed-loop poles checked at the samples of extreme modulus and of lowest damping."""
     p = mc.samples
-    picks = {int(np.argmin(p["truss_modulus"])), int(np.argmax(p["truss_modulus"])),
-             *map(int, np.argsort(p["modal_damping"])[:3])}  # fmt: skip
+    picks = {
+        int(np.argmin(p["truss_modulus"])),
+        int(np.argmax(p["truss_modulus"])),
+        *map(int, np.argsort(p["modal_damping"])[:3]),
+    }
     func = TPFUncertaintyModel(VARIANT)
     clock = Clock()
     for i in sorted(picks):

@@ -63,15 +63,20 @@ def main() -> None:
     U[:6] = loads.T  # the RWA loads, then the (silent) noise inputs of the other sources
     ref, w_ref, c_ref = _timed(lambda: np.asarray(ct.forced_response(sys, t, U).outputs).T)
     diff = np.max(np.abs(ours - ref)) / np.max(np.abs(ref))
-    print(f"{args.variant}, f_max {args.f_max:g} Hz: {A.shape[0]} states, {n} steps of "
-          f"{dt:.3g} s ({args.duration:g} s simulated, wheels at {args.rpm:g} rpm)")  # fmt: skip
+    print(
+        f"{args.variant}, f_max {args.f_max:g} Hz: {A.shape[0]} states, {n} steps of "
+        f"{dt:.3g} s ({args.duration:g} s simulated, wheels at {args.rpm:g} rpm)"
+    )
     print(f"{'method':<24}{'wall s':>9}{'cpu s':>9}{'sim s / wall s':>16}")
     print(f"{'timesim set-up':<24}{w_set:>9.2f}{c_set:>9.2f}")
     print(f"{'timesim steps':<24}{w_run:>9.2f}{c_run:>9.2f}{args.duration / w_run:>16.3g}")
-    print(f"{'control.forced_response':<24}{w_ref:>9.2f}{c_ref:>9.2f}"
-          f"{args.duration / w_ref:>16.3g}")  # fmt: skip
-    print(f"speed-up (wall, all included): {w_ref / (w_set + w_run):.1f}x; steps only "
-          f"{w_ref / w_run:.1f}x; max |difference| / max |output| = {diff:.2e}")  # fmt: skip
+    print(
+        f"{'control.forced_response':<24}{w_ref:>9.2f}{c_ref:>9.2f}{args.duration / w_ref:>16.3g}"
+    )
+    print(
+        f"speed-up (wall, all included): {w_ref / (w_set + w_run):.1f}x; steps only "
+        f"{w_ref / w_run:.1f}x; max |difference| / max |output| = {diff:.2e}"
+    )
     print(f"load average {os.getloadavg()}")
 
 

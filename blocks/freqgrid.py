@@ -240,11 +240,18 @@ def frequency_grid(
         Bad limits, no way to choose a band.
     """
     return grid_plan(
-        diagram, input_spectra=input_spectra, f_min=f_min, f_max=f_max, zeta_min=zeta_min,
-        points_per_bandwidth=points_per_bandwidth, decades_below=decades_below,
-        decades_above=decades_above, breakpoints=breakpoints, max_points=max_points,
+        diagram,
+        input_spectra=input_spectra,
+        f_min=f_min,
+        f_max=f_max,
+        zeta_min=zeta_min,
+        points_per_bandwidth=points_per_bandwidth,
+        decades_below=decades_below,
+        decades_above=decades_above,
+        breakpoints=breakpoints,
+        max_points=max_points,
         grading=grading,
-    ).build()  # fmt: skip
+    ).build()
 
 
 @dataclass(frozen=True)
@@ -278,10 +285,24 @@ class GridPlan:
 
     def same_as(self, other: GridPlan) -> bool:
         """Whether ``other`` builds the same grid."""
-        scalars = (self.lo, self.hi, self.n, self.zeta_min, self.relative_spacing,
-                   self.breakpoints, self.grading)  # fmt: skip
-        theirs = (other.lo, other.hi, other.n, other.zeta_min, other.relative_spacing,
-                  other.breakpoints, other.grading)  # fmt: skip
+        scalars = (
+            self.lo,
+            self.hi,
+            self.n,
+            self.zeta_min,
+            self.relative_spacing,
+            self.breakpoints,
+            self.grading,
+        )
+        theirs = (
+            other.lo,
+            other.hi,
+            other.n,
+            other.zeta_min,
+            other.relative_spacing,
+            other.breakpoints,
+            other.grading,
+        )
         if scalars != theirs or (self.floors is None) != (other.floors is None):
             return False
         return self.floors is None or (
@@ -294,8 +315,9 @@ class GridPlan:
         regular = np.geomspace(self.lo, self.hi, self.n)
         bps = list(self.breakpoints)
         if self.grading is not None:
-            regular = regular[_graded(regular, self.relative_spacing, self.floors, self.centres,
-                                      self.grading)]  # fmt: skip
+            regular = regular[
+                _graded(regular, self.relative_spacing, self.floors, self.centres, self.grading)
+            ]
         pairs = np.array([b * (1 + s * BREAKPOINT_GAP) for b in bps for s in (-1, 1)])
         if pairs.size:
             near = np.min(np.abs(regular[:, None] / np.array(bps)[None] - 1), axis=1)
@@ -305,8 +327,9 @@ class GridPlan:
         f = f[order]
         keep = np.concatenate([np.zeros(regular.size, bool), np.ones(pairs.size, bool)])[order]
         keep[[0, -1]] = True
-        return FrequencyGrid(f, keep, float(self.zeta_min), float(self.relative_spacing),
-                             self.grading)  # fmt: skip
+        return FrequencyGrid(
+            f, keep, float(self.zeta_min), float(self.relative_spacing), self.grading
+        )
 
 
 def grid_plan(
@@ -344,8 +367,9 @@ def grid_plan(
     floors = centres = None
     if grading is not None:
         floors, centres = _sharp_features(r, fn, zeta, bps, points_per_bandwidth)
-    return GridPlan(float(lo), float(hi), n, float(zeta_min), float(r), tuple(bps), floors,
-                    centres, grading)  # fmt: skip
+    return GridPlan(
+        float(lo), float(hi), n, float(zeta_min), float(r), tuple(bps), floors, centres, grading
+    )
 
 
 def _sharp_features(r, fn, zeta, breakpoints, points_per_bandwidth):
@@ -369,8 +393,7 @@ def grid_limits(
     clipped to ``[f_lowest_pole / 10**decades_below, f_highest_pole * 10**decades_above]``."""
     diagrams = _as_list(diagram)
     fn, _ = model_poles(diagrams)
-    return _limits(_spectra(diagrams, input_spectra), fn, None, None, decades_below,
-                   decades_above)  # fmt: skip
+    return _limits(_spectra(diagrams, input_spectra), fn, None, None, decades_below, decades_above)
 
 
 def _graded(

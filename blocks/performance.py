@@ -238,9 +238,14 @@ class _Recipe:
     def compute(self, detail: Detail) -> dict[str, object]:
         name = self.diagram.name
         result = analyze_variants(
-            {name: self.diagram}, self.grid, self.input_spectra, self.outputs, detail,
-            check_stability=False, memory_bytes=self.memory_bytes,
-        )[name]  # fmt: skip
+            {name: self.diagram},
+            self.grid,
+            self.input_spectra,
+            self.outputs,
+            detail,
+            check_stability=False,
+            memory_bytes=self.memory_bytes,
+        )[name]
         return result._extras
 
 
@@ -403,9 +408,14 @@ def analyze(
     """
     detail = detail.union(Detail(modes=True)) if modal else detail
     results = analyze_variants(
-        {diagram.name: diagram}, grid, input_spectra, outputs, detail, check_stability,
+        {diagram.name: diagram},
+        grid,
+        input_spectra,
+        outputs,
+        detail,
+        check_stability,
         memory_bytes,
-    )  # fmt: skip
+    )
     return results[diagram.name]
 
 
@@ -506,10 +516,15 @@ def analyze_variants(
     for v in variants.values():
         v.line_var = line_variance(v.plan, v.groups, v.outs)
     return {
-        name: _result(v, grid, weights, marginal[name],
-                      _Recipe(v.diagram, grid, recipe_spectra, tuple(v.out_names), memory_bytes))
+        name: _result(
+            v,
+            grid,
+            weights,
+            marginal[name],
+            _Recipe(v.diagram, grid, recipe_spectra, tuple(v.out_names), memory_bytes),
+        )
         for name, v in variants.items()
-    }  # fmt: skip
+    }
 
 
 def _named(diagrams: Mapping[str, Diagram] | Sequence[Diagram]) -> dict[str, Diagram]:
@@ -568,10 +583,18 @@ def _compile(
     ny = len(outs)
     columns = [c for g in groups for c in g.columns] + deterministic
     v = _Variant(
-        diagram, plan, groups, columns, deterministic, outs, out_names, group_slices(groups), plant,
+        diagram,
+        plan,
+        groups,
+        columns,
+        deterministic,
+        outs,
+        out_names,
+        group_slices(groups),
+        plant,
         compile_diagram(diagram, cut=[plant.name]) if plant is not None else None,
         np.zeros((nf, ny)),
-    )  # fmt: skip
+    )
     if detail.cross_spectra:
         v.cross = np.zeros((nf, ny, ny), dtype=complex)
     if detail.transfer:
@@ -617,8 +640,9 @@ def _accumulate(
     if v.T is not None:
         v.T[sl, :, : Ts.shape[2]] = Ts
         if v.deterministic:
-            v.T[sl, :, Ts.shape[2] :] = compose(v.plan, f[sl], v.deterministic, v.outs,
-                                                cache=cache)[0]  # fmt: skip
+            v.T[sl, :, Ts.shape[2] :] = compose(
+                v.plan, f[sl], v.deterministic, v.outs, cache=cache
+            )[0]
     if v.cross is not None:
         v.cross[sl] = output_psd(Ts, S_list, v.slices)
     if v.plant is not None:

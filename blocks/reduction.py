@@ -90,8 +90,15 @@ def balanced_reduction(
     scale = 1.0 / np.where(full > 0, full, 1.0) if relative else np.ones(full.size)
     Tl, Tr, hsv = _balancing(As, Bs, scale[:, None] * Cs, W, n_states)
     Ar, Br, Cr = Tl @ As @ Tr, Tl @ Bs, Cs @ Tr
-    system = ct.ss(Ar, Br, Cr, D, inputs=_input_names(diagram, B.shape[1]),
-                   outputs=list(diagram.output_names), name=f"{diagram.name}_reduced")  # fmt: skip
+    system = ct.ss(
+        Ar,
+        Br,
+        Cr,
+        D,
+        inputs=_input_names(diagram, B.shape[1]),
+        outputs=list(diagram.output_names),
+        name=f"{diagram.name}_reduced",
+    )
     reduced = np.sqrt(np.clip(np.diag(stable_covariance(Ar, Br, Cr, W)[0]), 0, None))
     Ae = np.block([[As, np.zeros((n, n_states))], [np.zeros((n_states, n)), Ar]])
     err = stable_covariance(Ae, np.vstack([Bs, Br]), np.hstack([Cs, -Cr]), W)[0]

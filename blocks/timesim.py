@@ -237,8 +237,9 @@ def discretize(diagram: Diagram, dt: float, driven: Sequence[str] = ()) -> Discr
     K = np.linalg.inv(np.eye(layout.n_y) - (G_all @ P).toarray())
     H = (G_all @ sp.csr_matrix(E) + F_all).toarray()
     D_all = sp.csr_matrix(sp.vstack(G))
-    initial = np.linalg.solve(np.eye(layout.n_y) - (D_all @ P).toarray(),
-                              (D_all @ sp.csr_matrix(E) + F_all).toarray())  # fmt: skip
+    initial = np.linalg.solve(
+        np.eye(layout.n_y) - (D_all @ P).toarray(), (D_all @ sp.csr_matrix(E) + F_all).toarray()
+    )
     return DiscreteDiagram(
         dt=float(dt),
         output_names=tuple(diagram.output_names),

@@ -32,9 +32,13 @@ def execute(path: Path) -> None:
     nb = nbformat.read(path, as_version=4)
     with tempfile.TemporaryDirectory(prefix="tpf_nb_") as cwd:
         # --matplotlib=inline: figures shown or returned as a cell's value are stored as PNG
-        client = NotebookClient(nb, kernel_name="python3", timeout=CELL_TIMEOUT_S,
-                                extra_arguments=["--matplotlib=inline"],
-                                resources={"metadata": {"path": cwd}})  # fmt: skip
+        client = NotebookClient(
+            nb,
+            kernel_name="python3",
+            timeout=CELL_TIMEOUT_S,
+            extra_arguments=["--matplotlib=inline"],
+            resources={"metadata": {"path": cwd}},
+        )
         client.execute()
     write_text_atomic(path, nbformat.writes(nb) + "\n")
 

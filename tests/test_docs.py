@@ -26,15 +26,32 @@ PAGES = ("index", "getting_started", "gap", "api", "notebooks")
 
 def _build(tmp_path: Path, fast: bool) -> Path:
     src = tmp_path / "docs"
-    shutil.copytree(ROOT / "docs", src, ignore=shutil.ignore_patterns(
-        "_build", "_autosummary", "_generated", "notebooks", "api.rst"))  # fmt: skip
+    shutil.copytree(
+        ROOT / "docs",
+        src,
+        ignore=shutil.ignore_patterns(
+            "_build", "_autosummary", "_generated", "notebooks", "api.rst"
+        ),
+    )
     env = {**os.environ, "TPF_SCI_DOCS_ROOT": str(ROOT), "TPF_SCI_DOCS_FAST": "1" if fast else ""}
     out = tmp_path / "html"
     proc = subprocess.run(
-        [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-q", "-b", "html", str(src),
-         str(out)],
-        capture_output=True, text=True, env=env,
-    )  # fmt: skip
+        [
+            sys.executable,
+            "-m",
+            "sphinx",
+            "-W",
+            "--keep-going",
+            "-q",
+            "-b",
+            "html",
+            str(src),
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+    )
     assert proc.returncode == 0, proc.stderr[-5000:]
     return out
 

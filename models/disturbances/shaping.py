@@ -386,8 +386,9 @@ def fit_shaping_filter(
     fits = {}
     for name in ("radial_force", "axial_force", "radial_torque"):
         table = getattr(wheel, name)
-        fits[name] = HarmonicFilters(table, speeds, options.order, options.band_edge_hz,
-                                     _elliptic_design(options))  # fmt: skip
+        fits[name] = HarmonicFilters(
+            table, speeds, options.order, options.band_edge_hz, _elliptic_design(options)
+        )
     top = max(_band(wheel.radial_force, speeds)[1], _band(wheel.radial_torque, speeds)[1])
     top = min(top, options.band_edge_hz)
     low = 0.02 * top if options.quadrature_low_hz is None else options.quadrature_low_hz

@@ -553,8 +553,11 @@ def _collapsed(found: int, n_rigid: int, rigid_tol_hz: float) -> DegenerateSpect
     return DegenerateSpectrumError(
         f"{found} modes below {rigid_tol_hz} Hz but n_rigid={n_rigid}: mechanism / unconnected "
         "part, or a stiffness near zero for the mass (or pass the right n_rigid)",
-        "collapsed", found=found, n_rigid=n_rigid, rigid_tol_hz=rigid_tol_hz,
-    )  # fmt: skip
+        "collapsed",
+        found=found,
+        n_rigid=n_rigid,
+        rigid_tol_hz=rigid_tol_hz,
+    )
 
 
 def _sturm_rigid(Kr, Mr, n_rigid: int, rigid_tol_hz: float) -> None:
@@ -592,17 +595,21 @@ def _diagnosed(
             f"the stiffness is so large for the mass that its rounding alone is {scale_hz:.3g} "
             "Hz: the rigid-body modes cannot be resolved (stiffness many orders too large, or "
             f"masses many orders too small; the solver reported: {exc})",
-            "stiffness_scale", scale_hz=scale_hz, f_max_hz=f_max_hz, rigid_tol_hz=rigid_tol_hz,
-        )  # fmt: skip
+            "stiffness_scale",
+            scale_hz=scale_hz,
+            f_max_hz=f_max_hz,
+            rigid_tol_hz=rigid_tol_hz,
+        )
     note = _negligible_mass(model, Mr, retained)
     if not note:
         return exc
     d = Mr.diagonal()
     return DegenerateSpectrumError(
-        f"{exc}; {note}", "mass_range",
+        f"{exc}; {note}",
+        "mass_range",
         mass_ratio=float(d.max() / d[d > 0].min()),
         n_light=int(np.count_nonzero((d > 0) & (d < NEGLIGIBLE_MASS * d.max()))),
-    )  # fmt: skip
+    )
 
 
 def _eigenpairs(
@@ -698,8 +705,10 @@ def solve_modes(
         raise DegenerateSpectrumError(
             f"f_max_hz = {f_max_hz:g} is at or below rigid_tol_hz = {rigid_tol_hz:g}: the band "
             "holds nothing but rigid-body modes",
-            "band", f_max_hz=f_max_hz, rigid_tol_hz=rigid_tol_hz,
-        )  # fmt: skip
+            "band",
+            f_max_hz=f_max_hz,
+            rigid_tol_hz=rigid_tol_hz,
+        )
     K, M = assemble(model, beam_mass=beam_mass, shell_mass=shell_mass)
     Kr, Mr, T, retained = reduce(model, K, M)
     if Kr.shape[0] == 0:

@@ -33,9 +33,18 @@ SOLID_MASS_OPTIONS = ("consistent", "lumped")
 
 _G = 1.0 / np.sqrt(3.0)
 _HEX_CORNERS = np.array(
-    [[-1, -1, -1], [1, -1, -1], [1, 1, -1], [-1, 1, -1], [-1, -1, 1], [1, -1, 1], [1, 1, 1],
-     [-1, 1, 1]], dtype=float,
-)  # fmt: skip
+    [
+        [-1, -1, -1],
+        [1, -1, -1],
+        [1, 1, -1],
+        [-1, 1, -1],
+        [-1, -1, 1],
+        [1, -1, 1],
+        [1, 1, 1],
+        [-1, 1, 1],
+    ],
+    dtype=float,
+)
 _HEX_POINTS = _G * _HEX_CORNERS
 _HEX_WEIGHTS = np.ones(8)
 _TRI = np.array([[1 / 6, 1 / 6], [2 / 3, 1 / 6], [1 / 6, 2 / 3]])

@@ -26,8 +26,9 @@ def _filter(zeros_at_origin: bool) -> ct.StateSpace:
 
 def _source(zeros_at_origin: bool) -> SourceBlock:
     """A source whose 'exact' spectrum is a brick wall (not the filter's PSD)."""
-    brick = FunctionSpectrum(lambda f: (f < 3.0)[:, None, None] * (f**4 / 81.0)[:, None, None],
-                             1, (3.0,), (0.0, 3.0))  # fmt: skip
+    brick = FunctionSpectrum(
+        lambda f: (f < 3.0)[:, None, None] * (f**4 / 81.0)[:, None, None], 1, (3.0,), (0.0, 3.0)
+    )
     return SourceBlock("src", F, brick, _filter(zeros_at_origin))
 
 

@@ -37,8 +37,9 @@ def _cascade() -> Diagram:
 
 def _steady_phasor(t, y, f0):
     """Least-squares phasor at ``f0`` over whole periods (with a constant and a ramp)."""
-    M = np.column_stack([np.cos(2 * np.pi * f0 * t), -np.sin(2 * np.pi * f0 * t),
-                         np.ones_like(t), t - t.mean()])  # fmt: skip
+    M = np.column_stack(
+        [np.cos(2 * np.pi * f0 * t), -np.sin(2 * np.pi * f0 * t), np.ones_like(t), t - t.mean()]
+    )
     c = np.linalg.lstsq(M, y, rcond=None)[0]
     return c[0] + 1j * c[1]
 
@@ -112,8 +113,12 @@ def test_white_noise_rms_within_three_standard_errors_of_lyapunov():
     filt = ct.ss(ct.tf([w0**2], [1.0, 1.4 * w0, w0**2]))
     d = Diagram("noisy")
     d.add(SourceBlock("src", U1, WhiteSpectrum(1.0, 1), filt))
-    A = [[0, 1, 0, 0], [-(2 * np.pi) ** 2, -0.2 * 2 * np.pi, 0, 0],
-         [0, 0, 0, 1], [0, 0, -(6 * np.pi) ** 2, -0.2 * 6 * np.pi]]  # fmt: skip
+    A = [
+        [0, 1, 0, 0],
+        [-((2 * np.pi) ** 2), -0.2 * 2 * np.pi, 0, 0],
+        [0, 0, 0, 1],
+        [0, 0, -((6 * np.pi) ** 2), -0.2 * 6 * np.pi],
+    ]
     d.add(StateSpaceBlock("plant", (A, [[0], [1], [0], [1]], [[1, 0, 1, 0]], [[0]]), [U1], [Y1]))
     d.connect("src.u", "plant.u")
     d.export_output("plant.y", prefix="")

@@ -564,9 +564,13 @@ def planar_cantilever(deck, shear_factor: float | None) -> tuple[np.ndarray, np.
         phi /= L**2
         a, b = (4 + phi) * L**2, (2 - phi) * L**2
         k = np.array(
-            [[12, 6 * L, -12, 6 * L], [6 * L, a, -6 * L, b], [-12, -6 * L, 12, -6 * L],
-             [6 * L, b, -6 * L, a]]
-        )  # fmt: skip
+            [
+                [12, 6 * L, -12, 6 * L],
+                [6 * L, a, -6 * L, b],
+                [-12, -6 * L, 12, -6 * L],
+                [6 * L, b, -6 * L, a],
+            ]
+        )
         K[2 * e : 2 * e + 4, 2 * e : 2 * e + 4] += mat.E * inertia / (L**3 * (1 + phi)) * k
         M[2 * e, 2 * e] += mat.rho * A * L / 2
         M[2 * e + 2, 2 * e + 2] += mat.rho * A * L / 2

@@ -125,8 +125,7 @@ def _options(parser: argparse.ArgumentParser) -> list[str]:
     for action in parser._actions:
         if isinstance(action, argparse._HelpAction):
             continue
-        names.append(max(action.option_strings, key=len) if action.option_strings else
-                     action.dest)  # fmt: skip
+        names.append(max(action.option_strings, key=len) if action.option_strings else action.dest)
     return names
 
 
@@ -194,8 +193,9 @@ def test_quiet_silences_progress(command, tmp_path, capsys, monkeypatch, setup):
 
 def test_table_variants_and_json(setup, capsys):
     common, _ = setup
-    status, out, _ = _run(["table", "--variants", "OL", "OL_ISO", "--json", "--quiet", *common],
-                          capsys)  # fmt: skip
+    status, out, _ = _run(
+        ["table", "--variants", "OL", "OL_ISO", "--json", "--quiet", *common], capsys
+    )
     data = json.loads(out)
     assert status == 0 and set(data["models"]) == {"OL", "OL_ISO"}
     status, text, _ = _run(["table", "--variants", "OL", "--quiet", *common], capsys)
@@ -227,10 +227,12 @@ def test_cmatrix_out_equals_json(setup, tmp_path, capsys):
 
 def test_contributions_top(setup, capsys):
     common, _ = setup
-    _, out2, _ = _run(["contributions", "OL", "--top", "2", "--outputs", "OPD12", "--quiet",
-                       *common], capsys)  # fmt: skip
-    _, out4, _ = _run(["contributions", "OL", "--top", "4", "--outputs", "OPD12", "--quiet",
-                       *common], capsys)  # fmt: skip
+    _, out2, _ = _run(
+        ["contributions", "OL", "--top", "2", "--outputs", "OPD12", "--quiet", *common], capsys
+    )
+    _, out4, _ = _run(
+        ["contributions", "OL", "--top", "4", "--outputs", "OPD12", "--quiet", *common], capsys
+    )
     assert out2.startswith("OL: shares") and out4.startswith("OL: shares")
     shares = [line.count("%") for line in (out2, out4)]
     assert shares[1] == shares[0] + 2
@@ -242,8 +244,9 @@ def test_report_variants(setup, tmp_path, capsys, monkeypatch):
     common, _ = setup
     monkeypatch.setattr("tpf_sci.analysis.figures.write_figures", lambda result, out, progress: [])
     out = tmp_path / "rep"
-    status, text, _ = _run(["report", "--out", str(out), "--variants", "OL", "--quiet", *common],
-                           capsys)  # fmt: skip
+    status, text, _ = _run(
+        ["report", "--out", str(out), "--variants", "OL", "--quiet", *common], capsys
+    )
     table = json.loads((out / "table7_4.json").read_text())
     assert status == 0 and set(table["models"]) == {"OL"}
     assert (out / "report.txt").read_text().strip() == text.split("\n\nwrote ")[0].strip()
@@ -254,8 +257,22 @@ def test_sweep_options(setup, tmp_path, capsys):
     ``--json`` and ``--out DIR`` (DIR/sweep.json, the same data)."""
     common, _ = setup
     out = tmp_path / "sw"
-    argv = ["sweep", "isolator_damping", "0.3", "0.5", "3", "--variant", "OL", "--variant",
-            "OL_ISO", "--json", "--out", str(out), "--quiet", *common]  # fmt: skip
+    argv = [
+        "sweep",
+        "isolator_damping",
+        "0.3",
+        "0.5",
+        "3",
+        "--variant",
+        "OL",
+        "--variant",
+        "OL_ISO",
+        "--json",
+        "--out",
+        str(out),
+        "--quiet",
+        *common,
+    ]
     status, text, _ = _run(argv, capsys)
     data = json.loads(text)
     assert status == 0 and data == json.loads((out / "sweep.json").read_text())
@@ -284,16 +301,51 @@ def test_uncertainty_options_reach_the_study(setup, tmp_path, capsys, monkeypatc
 
     monkeypatch.setattr("tpf_sci.cli.run_uncertainty.run_uncertainty", fake)
     store = tmp_path / "store"
-    argv = ["uncertainty", "--param", "truss_modulus=normal:7e10,1e9", "--variant", "OL",
-            "--samples", "5", "--seed", "3", "--method", "lhs", "--backend", "serial",
-            "--store", str(store), "--chunk-size", "2", "--confidence", "0.9",
-            "--interval", "clopper-pearson", "--no-first-order", "--points-per-bandwidth", "2",
-            "--truss-method", "full", "--no-progress", *common]  # fmt: skip
+    argv = [
+        "uncertainty",
+        "--param",
+        "truss_modulus=normal:7e10,1e9",
+        "--variant",
+        "OL",
+        "--samples",
+        "5",
+        "--seed",
+        "3",
+        "--method",
+        "lhs",
+        "--backend",
+        "serial",
+        "--store",
+        str(store),
+        "--chunk-size",
+        "2",
+        "--confidence",
+        "0.9",
+        "--interval",
+        "clopper-pearson",
+        "--no-first-order",
+        "--points-per-bandwidth",
+        "2",
+        "--truss-method",
+        "full",
+        "--no-progress",
+        *common,
+    ]
     assert _run(argv, capsys)[0] == 0
     assert set(seen["dists"]) == {"truss_modulus"} and seen["n"] == 5
-    expected = dict(variant="OL", seed=3, method="lhs", store_dir=str(store), chunk_size=2,
-                    with_first_order=False, confidence=0.9, interval="clopper-pearson",
-                    progress=False, points_per_bandwidth=2.0, truss_method="full")  # fmt: skip
+    expected = dict(
+        variant="OL",
+        seed=3,
+        method="lhs",
+        store_dir=str(store),
+        chunk_size=2,
+        with_first_order=False,
+        confidence=0.9,
+        interval="clopper-pearson",
+        progress=False,
+        points_per_bandwidth=2.0,
+        truss_method="full",
+    )
     assert {k: seen[k] for k in expected} == expected
     assert type(seen["backend"]).__name__.lower().startswith("serial")
     assert _run(["uncertainty", "--samples", "1", *common], capsys)[0] == 2
@@ -322,16 +374,32 @@ def test_simulate_options(setup, tmp_path, capsys, monkeypatch):
     runs = {}
     for fade in ("0", "0.01"):
         out = tmp_path / f"fade{fade}"
-        argv = ["simulate", "OL", "--profile", "constant:600", "--duration", "0.02", "--dt",
-                "5e-4", "--record-every", "1", "--fade-in", fade, "--out", str(out),
-                *common]  # fmt: skip
+        argv = [
+            "simulate",
+            "OL",
+            "--profile",
+            "constant:600",
+            "--duration",
+            "0.02",
+            "--dt",
+            "5e-4",
+            "--record-every",
+            "1",
+            "--fade-in",
+            fade,
+            "--out",
+            str(out),
+            *common,
+        ]
         assert _run(argv, capsys)[0] == 0
         runs[fade] = np.load(out / "history.npz")
     t = runs["0"]["t"]
     assert float(runs["0"]["dt"]) == 5e-4 and t[-1] == pytest.approx(0.02, abs=1e-9)
     early = slice(1, t.size // 4)
-    assert np.all(np.abs(runs["0.01"]["outputs"][early]).max(axis=0)
-                  < np.abs(runs["0"]["outputs"][early]).max(axis=0))  # fmt: skip
+    assert np.all(
+        np.abs(runs["0.01"]["outputs"][early]).max(axis=0)
+        < np.abs(runs["0"]["outputs"][early]).max(axis=0)
+    )
     seen = {}
 
     class ReachedError(Exception):
@@ -343,10 +411,27 @@ def test_simulate_options(setup, tmp_path, capsys, monkeypatch):
 
     monkeypatch.setattr("tpf_sci.analysis.timedomain.simulate_variant", fake)
     with pytest.raises(ReachedError):
-        main(["simulate", "OL", "--profile", "stochastic", "--duration", "0.01", "--seed", "7",
-              "--out", str(tmp_path / "noise"), *common])  # fmt: skip
+        main(
+            [
+                "simulate",
+                "OL",
+                "--profile",
+                "stochastic",
+                "--duration",
+                "0.01",
+                "--seed",
+                "7",
+                "--out",
+                str(tmp_path / "noise"),
+                *common,
+            ]
+        )
     assert seen == {"seed": 7}
-    for option, value in (("--dt", "0"), ("--duration", "-1"), ("--fade-in", "nan"),
-                          ("--record-every", "0")):  # fmt: skip
+    for option, value in (
+        ("--dt", "0"),
+        ("--duration", "-1"),
+        ("--fade-in", "nan"),
+        ("--record-every", "0"),
+    ):
         status, _, err = _run(["simulate", "OL", option, value, *common], capsys)
         assert status == 2 and option in err and "Traceback" not in err

@@ -111,8 +111,9 @@ def test_values_outside_ranges_are_flagged_or_refused(fresh):
 def test_margins_cumulative_rms_and_mode_bands(fresh):
     fresh.update(isolator_corner_hz=3.0)
     for o in OUTPUTS:
-        assert fresh.margins[o] == pytest.approx(requirement(fresh.model.constants, o)
-                                                 / fresh.rms[o], rel=1e-12)  # fmt: skip
+        assert fresh.margins[o] == pytest.approx(
+            requirement(fresh.model.constants, o) / fresh.rms[o], rel=1e-12
+        )
         assert fresh.cumulative_rms(o)[-1] == pytest.approx(fresh.rms[o], rel=1e-12)
     fn, share = fresh.mode_bands("OPD13")
     assert np.all(np.diff(fn) >= 0) and np.all(share >= 0) and share.sum() <= 1 + 1e-12
@@ -154,8 +155,9 @@ def test_widget_callbacks_redraw_with_the_update_numbers(fresh):
     np.testing.assert_allclose(_bar_heights(panel.figure), expected, rtol=1e-12)
     panel.variant.value = "OL_ISO"
     assert fresh.variant == "OL_ISO"
-    np.testing.assert_allclose(_bar_heights(panel.figure),
-                               _expected_heights(fresh, fresh.update()), rtol=1e-12)  # fmt: skip
+    np.testing.assert_allclose(
+        _bar_heights(panel.figure), _expected_heights(fresh, fresh.update()), rtol=1e-12
+    )
     panel.on_field("isolator_damping", 50.0)  # refused: shown, state kept
     assert "refused" in panel.status.value and fresh.values["isolator_damping"] == 0.4
     panel.output.value = "DBSx14"

@@ -22,8 +22,9 @@ FAST_VARIANTS = ["OL", "CL_ISO_ACS_SN_OC"]
 def models(tmp_path_factory):
     cache = tmp_path_factory.mktemp("fe")
     exact = build_model(DesignVector(), FAST, cache_dir=cache)
-    fitted = build_model(DesignVector(), FAST, cache_dir=cache,
-                         options=SimulationOptions(disturbance_psd="shaping"))  # fmt: skip
+    fitted = build_model(
+        DesignVector(), FAST, cache_dir=cache, options=SimulationOptions(disturbance_psd="shaping")
+    )
     return exact, fitted
 
 

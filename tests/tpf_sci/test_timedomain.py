@@ -37,16 +37,19 @@ def cache(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def model(cache):
-    return build_model(DESIGN, CONSTANTS, cache_dir=cache,
-                       options=SimulationOptions(shaping=CHEAP_FILTER))  # fmt: skip
+    return build_model(
+        DESIGN, CONSTANTS, cache_dir=cache, options=SimulationOptions(shaping=CHEAP_FILTER)
+    )
 
 
 def _fundamentals(model):
     """The model's wheels with only their first harmonic in each table (one tone frequency)."""
     a = wheel_assembly(model)
     w = a.wheel
-    first = [HarmonicTable(t.name, t.h[:1], t.C[:1], t.unit)
-             for t in (w.radial_force, w.axial_force, w.radial_torque)]  # fmt: skip
+    first = [
+        HarmonicTable(t.name, t.h[:1], t.C[:1], t.unit)
+        for t in (w.radial_force, w.axial_force, w.radial_torque)
+    ]
     return dataclasses.replace(a, wheel=WheelModel("fundamentals", *first))
 
 
@@ -74,8 +77,9 @@ def _check_tone(model, variant: str, dt: float) -> None:
     h = res.history
     keep = h.t >= T - 2 / f0
     t = h.t[keep]
-    M = np.column_stack([np.cos(2 * np.pi * f0 * t), -np.sin(2 * np.pi * f0 * t),
-                         np.ones_like(t), t - t.mean()])  # fmt: skip
+    M = np.column_stack(
+        [np.cos(2 * np.pi * f0 * t), -np.sin(2 * np.pi * f0 * t), np.ones_like(t), t - t.mean()]
+    )
     c = np.linalg.lstsq(M, h.outputs[keep], rcond=None)[0]
     got = c[0] + 1j * c[1]
     rwa = list(model.full.block("rwa").output_names)

@@ -114,8 +114,9 @@ def test_sweep_psd_equals_engine_auto_psd(model, grid, sweep, scalar):
     cut = BlockSweep(model.variant(VARIANT), ["iso.corner_hz"], grid) if scalar else sweep
     assert cut.uses_scalar_path == scalar
     point = cut.evaluate(values, psd=True)
-    ref = analyze(_changed(model.variant(VARIANT), values), grid, modal=False,
-                  check_stability=False)  # fmt: skip
+    ref = analyze(
+        _changed(model.variant(VARIANT), values), grid, modal=False, check_stability=False
+    )
     assert point.psd.shape == ref.auto_psd.shape
     assert np.max(np.abs(point.psd - ref.auto_psd)) < 1e-10 * ref.auto_psd.max()
     assert cut.evaluate(values).psd is None

@@ -25,11 +25,21 @@ def test_the_fe_cache_key_leaves_out_exactly_the_control_disturbance_and_optics_
     """The set the FE cache key was written with by hand before the description (so the cache
     entries stay valid): a field in it that changed the FE model would reuse wrong modes."""
     assert NON_STRUCTURAL_FIELDS == {
-        "isolator_corner_hz", "isolator_damping", "oc_bandwidth_hz", "acs_bandwidth_factor",
-        "modal_damping", "wheel_speed_min_rpm", "wheel_speed_max_rpm", "image_distance",
-        "sensor_noise_opd", "sensor_noise_dwt", "sensor_noise_dbs",
-        "requirement_opd", "requirement_dwt", "requirement_dbs",
-    }  # fmt: skip
+        "isolator_corner_hz",
+        "isolator_damping",
+        "oc_bandwidth_hz",
+        "acs_bandwidth_factor",
+        "modal_damping",
+        "wheel_speed_min_rpm",
+        "wheel_speed_max_rpm",
+        "image_distance",
+        "sensor_noise_opd",
+        "sensor_noise_dwt",
+        "sensor_noise_dbs",
+        "requirement_opd",
+        "requirement_dwt",
+        "requirement_dbs",
+    }
     assert {"wheel_mass", "f_max_hz", "truss_modulus"}.isdisjoint(NON_STRUCTURAL_FIELDS)
 
 

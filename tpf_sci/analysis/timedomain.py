@@ -119,13 +119,16 @@ def simulate_variant(
     sim = discretize(diagram, dt, driven=driven)
     n_steps = max(1, round(duration_s / dt))
     if profile is None:
-        history = sim.run(n_steps, rng=np.random.default_rng(seed), record_every=record_every,
-                          progress=progress)  # fmt: skip
+        history = sim.run(
+            n_steps, rng=np.random.default_rng(seed), record_every=record_every, progress=progress
+        )
         return VariantHistory(variant, history, np.full(history.t.size, np.nan), dt)
     history = sim.run(
-        n_steps, lambda t: harmonic_forces(assembly, profile, t, fade_in_s=fade_in_s),
-        record_every=record_every, progress=progress,
-    )  # fmt: skip
+        n_steps,
+        lambda t: harmonic_forces(assembly, profile, t, fade_in_s=fade_in_s),
+        record_every=record_every,
+        progress=progress,
+    )
     return VariantHistory(variant, history, profile.speed(history.t), dt)
 
 
@@ -169,8 +172,14 @@ def write_history(result: VariantHistory, out: Path) -> list[Path]:
     """``history.npz`` (t, speed, outputs, names), ``history.csv`` and ``history.png``."""
     h = result.history
     npz, table, fig = out / "history.npz", out / "history.csv", out / "history.png"
-    np.savez(npz, t=h.t, speed_rpm=result.speed_rpm, outputs=h.outputs,
-             output_names=np.array(h.output_names), dt=result.dt)  # fmt: skip
+    np.savez(
+        npz,
+        t=h.t,
+        speed_rpm=result.speed_rpm,
+        outputs=h.outputs,
+        output_names=np.array(h.output_names),
+        dt=result.dt,
+    )
     with open(table, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["t_s", "speed_rpm", *h.output_names])

@@ -92,8 +92,13 @@ def _simulate(args: argparse.Namespace, variants: Sequence[str]):
     design, constants = loaded_vectors(args)
     from tpf_sci.model.simulation import run_simulation
 
-    return run_simulation(design, constants, variants=variants, cache_dir=args.cache,
-                          progress=reporter(not args.quiet))  # fmt: skip
+    return run_simulation(
+        design,
+        constants,
+        variants=variants,
+        cache_dir=args.cache,
+        progress=reporter(not args.quiet),
+    )
 
 
 def _model(args: argparse.Namespace):
@@ -145,12 +150,16 @@ def cmd_cmatrix(args: argparse.Namespace) -> None:
         print(f"wrote {args.out}")
         return
     if args.json:
-        _print_json(args, {"rows": list(C.rows), "columns": list(C.columns),
-                           "matrix": C.matrix.tolist()})  # fmt: skip
+        _print_json(
+            args, {"rows": list(C.rows), "columns": list(C.columns), "matrix": C.matrix.tolist()}
+        )
         return
     for i, row in enumerate(C.rows):
-        terms = [f"{C.matrix[i, j]:+.6g}*{col}" for j, col in enumerate(C.columns)
-                 if abs(C.matrix[i, j]) > 1e-9]  # fmt: skip
+        terms = [
+            f"{C.matrix[i, j]:+.6g}*{col}"
+            for j, col in enumerate(C.columns)
+            if abs(C.matrix[i, j]) > 1e-9
+        ]
         print(f"{row} = " + " ".join(terms))
 
 
@@ -199,11 +208,18 @@ def cmd_elasticities(args: argparse.Namespace) -> None:
     with heartbeat(f"elasticities of {args.variant}", reporter(not args.quiet)):
         e = elasticities(model, args.variant, args.fields or DEFAULT_FIELDS)
     if args.json:
-        _print_json(args, {"variant": e.variant, "fields": list(e.fields),
-                           "rms": dict(zip(e.output_names, e.rms.tolist(), strict=True)),
-                           "elasticities": {o: dict(zip(e.fields, row.tolist(), strict=True))
-                                            for o, row in zip(e.output_names, e.values,
-                                                              strict=True)}})  # fmt: skip
+        _print_json(
+            args,
+            {
+                "variant": e.variant,
+                "fields": list(e.fields),
+                "rms": dict(zip(e.output_names, e.rms.tolist(), strict=True)),
+                "elasticities": {
+                    o: dict(zip(e.fields, row.tolist(), strict=True))
+                    for o, row in zip(e.output_names, e.values, strict=True)
+                },
+            },
+        )
         return
     print(e.text())
     for out in ("OPD12", "DWTx12", "DBSx12"):
@@ -224,12 +240,16 @@ def cmd_report(args: argparse.Namespace) -> None:
     with heartbeat(f"what drives {driven}", reporter(not args.quiet)):
         drivers = drivers_text(result.model, driven)
     notes = [f"warning: {w}" for w in args.warnings]
-    text = "\n\n".join([
-        "TPF SCI nominal integrated-model analysis (tpf-sci)", *notes,
-        "Mass breakdown (Table 7.2)\n" + mass_text(result.model),
-        "First flexible modes (Table 7.1)\n" + modes_text(result.model),
-        table_text(result), drivers,
-    ])  # fmt: skip
+    text = "\n\n".join(
+        [
+            "TPF SCI nominal integrated-model analysis (tpf-sci)",
+            *notes,
+            "Mass breakdown (Table 7.2)\n" + mass_text(result.model),
+            "First flexible modes (Table 7.1)\n" + modes_text(result.model),
+            table_text(result),
+            drivers,
+        ]
+    )
     print(text)
     out.mkdir(exist_ok=True)
     write_text_atomic(out / "report.txt", text + "\n")
@@ -303,18 +323,30 @@ def _parser() -> argparse.ArgumentParser:
         "d ln RMS / d ln p of every output for block and structural fields (analytic)",
     )
     p.add_argument("variant", nargs="?", default=NOMINAL, help=f"model name (default {NOMINAL})")
-    p.add_argument("--fields", nargs="+", metavar="FIELD",
-                   help="default: the block trades and the thesis's structural fields")  # fmt: skip
+    p.add_argument(
+        "--fields",
+        nargs="+",
+        metavar="FIELD",
+        help="default: the block trades and the thesis's structural fields",
+    )
     p.add_argument("--json", action="store_true")
     p = add("report", cmd_report, "Table 7.4 beside the thesis and all figures into a folder")
-    p.add_argument("--out", default="results", metavar="DIR",
-                   help="created if missing (its parent must exist); the report's own files "
-                   "in it are replaced")  # fmt: skip
+    p.add_argument(
+        "--out",
+        default="results",
+        metavar="DIR",
+        help="created if missing (its parent must exist); the report's own files "
+        "in it are replaced",
+    )
     p.add_argument("--variants", nargs="+", metavar="NAME")
-    p = add("nastran-deck", cmd_nastran_deck,
-            "write the spacecraft (nominal, or --design) as a NASTRAN deck")  # fmt: skip
-    p.add_argument("--out", required=True, metavar="FILE.dat",
-                   help="deck to write (the directory must exist)")  # fmt: skip
+    p = add(
+        "nastran-deck",
+        cmd_nastran_deck,
+        "write the spacecraft (nominal, or --design) as a NASTRAN deck",
+    )
+    p.add_argument(
+        "--out", required=True, metavar="FILE.dat", help="deck to write (the directory must exist)"
+    )
     p.add_argument("--force", action="store_true", help="replace an existing --out file")
     _add_study_commands(sub, common)
     from tpf_sci.cli.simulate import add_simulate_parser

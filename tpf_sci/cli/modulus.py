@@ -40,8 +40,12 @@ def throughput(n_points: int, name: str, stream: Any = None) -> Iterator[None]:
     yield
     wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
     rate = n_points / max(wall, 1e-9)
-    print(f"{name}: {n_points} points in {wall:.1f} s wall ({cpu:.1f} s CPU in this process), "
-          f"{rate:.3g} points/s", file=stream or sys.stderr, flush=True)  # fmt: skip
+    print(
+        f"{name}: {n_points} points in {wall:.1f} s wall ({cpu:.1f} s CPU in this process), "
+        f"{rate:.3g} points/s",
+        file=stream or sys.stderr,
+        flush=True,
+    )
 
 
 #: Defaults of ``modulus-study`` (thesis chapter 8: 1000 points over 0.8-1.2x).
@@ -52,12 +56,19 @@ def add_modulus_parser(subparsers: Any, common_parent_parser: argparse.ArgumentP
     """Register ``modulus-study [--points N] [--range LO HI] [--variant V] [--json]
     [--out FILE.csv] [--backend B] [--chunk-size N] [--no-progress]``; returns the subparser."""
     p = subparsers.add_parser(
-        "modulus-study", parents=[common_parent_parser],
+        "modulus-study",
+        parents=[common_parent_parser],
         help="RMS of all outputs versus truss-modulus scale factor (reduced basis, thesis ch. 8)",
-    )  # fmt: skip
+    )
     p.add_argument("--points", type=int, default=MODULUS_POINTS, help="scale factors (1000)")
-    p.add_argument("--range", type=float, nargs=2, default=MODULUS_RANGE, metavar=("LO", "HI"),
-                   help="scale-factor range on the nominal truss modulus (0.8 1.2)")  # fmt: skip
+    p.add_argument(
+        "--range",
+        type=float,
+        nargs=2,
+        default=MODULUS_RANGE,
+        metavar=("LO", "HI"),
+        help="scale-factor range on the nominal truss modulus (0.8 1.2)",
+    )
     p.add_argument("--variant", default=DEFAULT_VARIANT, help="model variant (Table 7.3)")
     p.add_argument("--json", action="store_true", help="print JSON (scales and the RMS)")
     p.add_argument("--out", type=Path, default=None, metavar="FILE.csv", help="write CSV here")
@@ -84,8 +95,10 @@ def check_modulus_args(args: argparse.Namespace) -> None:
         raise DesignError(f"--out {args.out}: directory {args.out.parent} does not exist")
     kind = args.backend.partition(":")[0]
     if "://" not in args.backend and kind not in ("serial", "processes", "dask"):
-        raise DesignError(f"unknown backend {args.backend!r}; use serial, processes[:N], "
-                          "dask[:N] or tcp://host:port")  # fmt: skip
+        raise DesignError(
+            f"unknown backend {args.backend!r}; use serial, processes[:N], "
+            "dask[:N] or tcp://host:port"
+        )
 
 
 def _modulus(args: argparse.Namespace) -> None:

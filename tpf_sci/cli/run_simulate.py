@@ -39,8 +39,17 @@ def simulate_main(args: argparse.Namespace) -> None:
             bar.update(done - last[0])
             last[0] = done
 
-        result = timedomain.simulate_variant(model, args.variant, duration, profile, dt, args.seed,
-                                  args.record_every, tick, fade_in_s=args.fade_in)  # fmt: skip
+        result = timedomain.simulate_variant(
+            model,
+            args.variant,
+            duration,
+            profile,
+            dt,
+            args.seed,
+            args.record_every,
+            tick,
+            fade_in_s=args.fade_in,
+        )
     paths = timedomain.write_history(result, out)
     print(f"wrote {', '.join(str(p) for p in paths)}")
 

@@ -40,14 +40,19 @@ def add_sweep_parser(subparsers, common_parent_parser) -> argparse.ArgumentParse
     common parser (as `tpf_sci.cli.main` defines them).
     """
     p = subparsers.add_parser(
-        "sweep", parents=[common_parent_parser],
+        "sweep",
+        parents=[common_parent_parser],
         help="regenerate and analyse over a range of one design/constants field",
         description="FIELD: any numeric DesignVector/ConstantsVector field (vector fields are "
         "scaled uniformly by the values), or 'taper' (square-section taper at constant mass).",
-    )  # fmt: skip
+    )
     p.add_argument("field", help="DesignVector/ConstantsVector field name, or 'taper'")
-    p.add_argument("start", type=float, help="first value (SI units of the field; a factor "
-                   "for vector fields; the taper fraction for 'taper')")  # fmt: skip
+    p.add_argument(
+        "start",
+        type=float,
+        help="first value (SI units of the field; a factor "
+        "for vector fields; the taper fraction for 'taper')",
+    )
     p.add_argument("stop", type=float, help="last value (same units as START)")
     p.add_argument(
         "n",
@@ -55,8 +60,13 @@ def add_sweep_parser(subparsers, common_parent_parser) -> argparse.ArgumentParse
         metavar="N",
         help=f"number of values, START to STOP evenly (1 to {MAX_SWEEP_POINTS})",
     )
-    p.add_argument("--variant", action="append", dest="sweep_variants", default=None,
-                   help="model variant, repeatable (default CL_ISO_ACS_SN_OC)")  # fmt: skip
+    p.add_argument(
+        "--variant",
+        action="append",
+        dest="sweep_variants",
+        default=None,
+        help="model variant, repeatable (default CL_ISO_ACS_SN_OC)",
+    )
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument(
         "--out",
@@ -162,34 +172,56 @@ def add_uncertainty_parser(subparsers: Any, parents: Sequence[argparse.ArgumentP
         p.add_argument("--cache", metavar="DIR", help="FE and Cmatrix cache directory")
     if "quiet" not in own:
         p.add_argument("--quiet", action="store_true", help="no progress messages")
-    p.add_argument("--param", action="append", default=[], metavar="NAME=KIND:A,B",
-                   help="uncertain parameter (repeatable): NAME one of "
-                   f"{sorted(UNCERTAIN_PARAMETERS)}; "
-                   "KIND:A,B one of normal:MEAN,STD, uniform:LOW,HIGH, lognormal:MEDIAN,"
-                   "SIGMA, triangular:LOW,MODE,HIGH; default modal_damping=lognormal:"
-                   "<nominal>,0.3 and sensor_noise=uniform:0.5,1.5")  # fmt: skip
+    p.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=KIND:A,B",
+        help="uncertain parameter (repeatable): NAME one of "
+        f"{sorted(UNCERTAIN_PARAMETERS)}; "
+        "KIND:A,B one of normal:MEAN,STD, uniform:LOW,HIGH, lognormal:MEDIAN,"
+        "SIGMA, triangular:LOW,MODE,HIGH; default modal_damping=lognormal:"
+        "<nominal>,0.3 and sensor_noise=uniform:0.5,1.5",
+    )
     p.add_argument("--variant", default=DEFAULT_VARIANT, help="model variant (Table 7.3)")
     p.add_argument("--samples", type=int, default=50, help="Monte Carlo samples")
     p.add_argument("--seed", type=int, default=0, help="random seed")
-    p.add_argument("--method", choices=("random", "lhs"), default="random",
-                   help="plain random or Latin-hypercube sampling")  # fmt: skip
+    p.add_argument(
+        "--method",
+        choices=("random", "lhs"),
+        default="random",
+        help="plain random or Latin-hypercube sampling",
+    )
     p.add_argument("--backend", default="serial", help="serial, processes[:N], dask[:N], tcp://..")
     p.add_argument("--store", metavar="DIR", help="store chunks here; rerun to resume")
     p.add_argument("--chunk-size", type=int, default=4, help="samples per stored chunk")
-    p.add_argument("--confidence", type=float, default=0.95,
-                   help="confidence level of the interval on P(meet requirement)")  # fmt: skip
-    p.add_argument("--interval", choices=("wilson", "clopper-pearson"), default="wilson",
-                   help="binomial confidence interval")  # fmt: skip
-    p.add_argument("--no-first-order", action="store_true",
-                   help="skip the first-order (gradient) estimate")  # fmt: skip
+    p.add_argument(
+        "--confidence",
+        type=float,
+        default=0.95,
+        help="confidence level of the interval on P(meet requirement)",
+    )
+    p.add_argument(
+        "--interval",
+        choices=("wilson", "clopper-pearson"),
+        default="wilson",
+        help="binomial confidence interval",
+    )
+    p.add_argument(
+        "--no-first-order", action="store_true", help="skip the first-order (gradient) estimate"
+    )
     p.add_argument(
         "--points-per-bandwidth",
         type=float,
         default=None,
         help="RMS grid density per half-power bandwidth (None: the simulation's, 4)",
     )
-    p.add_argument("--truss-method", choices=("reduced", "full"), default="reduced",
-                   help="truss_modulus samples: reduced basis or a new FE solve")  # fmt: skip
+    p.add_argument(
+        "--truss-method",
+        choices=("reduced", "full"),
+        default="reduced",
+        help="truss_modulus samples: reduced basis or a new FE solve",
+    )
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_uncertainty)

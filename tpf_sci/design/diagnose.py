@@ -30,14 +30,24 @@ __all__ = [
 
 #: Fields that set the structure's stiffness.
 STIFFNESS_FIELDS = (
-    "truss_modulus", "mirror_modulus", "support_modulus", "stiffening_factor",
-    "element_radius", "frame_width", "frame_height",
-)  # fmt: skip
+    "truss_modulus",
+    "mirror_modulus",
+    "support_modulus",
+    "stiffening_factor",
+    "element_radius",
+    "frame_width",
+    "frame_height",
+)
 #: Fields that set the structure's mass.
 MASS_FIELDS = (
-    "truss_density", "support_density", "mirror_density", "mirror_areal_density",
-    "combiner_mass", "bus_mass", "wheel_mass",
-)  # fmt: skip
+    "truss_density",
+    "support_density",
+    "mirror_density",
+    "mirror_areal_density",
+    "combiner_mass",
+    "bus_mass",
+    "wheel_mass",
+)
 #: A field this factor or more from nominal is named as a likely cause.
 FAR = 10.0
 
@@ -57,8 +67,9 @@ def far_from_nominal(
     nominal value, farthest first."""
     found = []
     for name in names:
-        vector, nominal = (design, DesignVector()) if hasattr(design, name) else \
-            (constants, ConstantsVector())  # fmt: skip
+        vector, nominal = (
+            (design, DesignVector()) if hasattr(design, name) else (constants, ConstantsVector())
+        )
         value, ref = _value(vector, name), _value(nominal, name)
         if value <= 0 or ref <= 0:
             continue

@@ -80,9 +80,14 @@ __all__ = [
 Progress = Callable[[str], None]
 
 RWA_SHAPING = ShapingOptions(
-    order=12, allpass_sections=12, edge="elliptic", ripple_db=0.05, attenuation_db=50.0,
-    band_limit_margin=0.01, quadrature_low_hz=0.05,
-)  # fmt: skip
+    order=12,
+    allpass_sections=12,
+    edge="elliptic",
+    ripple_db=0.05,
+    attenuation_db=50.0,
+    band_limit_margin=0.01,
+    quadrature_low_hz=0.05,
+)
 """Default RWA shaping filter of the integrated model (band limit set from ``f_max_hz``).
 
 Elliptic upper edges of order 12 (pass band to stop band within +/-0.73 %, ripple 0.05 dB,
@@ -343,11 +348,12 @@ def band_limited(source: SourceBlock, f_max_hz: float) -> SourceBlock:
     lo, hi = spectrum.band
     breaks = [b for b in spectrum.breakpoints if b < f_max_hz] + [f_max_hz]
     return SourceBlock(
-        source.name, source.outputs[0],
+        source.name,
+        source.outputs[0],
         FunctionSpectrum(limited, spectrum.size, breaks, (lo, min(hi, f_max_hz))),
         (lambda: source.shaping) if source.has_statespace else None,
         shaping_spectrum=source.shaping_spectrum,
-    )  # fmt: skip
+    )
 
 
 def rwa_disturbance(
@@ -461,10 +467,16 @@ def build_model(
     with user_terms(design, constants):
         grid = analysis_grid(full, options)
     return TPFModel(
-        design=design, constants=constants, options=options, solution=solution,
-        cmatrix=cmatrix, full=full, grid=grid, first_flexible_hz=first_flexible_hz(solution.modes),
+        design=design,
+        constants=constants,
+        options=options,
+        solution=solution,
+        cmatrix=cmatrix,
+        full=full,
+        grid=grid,
+        first_flexible_hz=first_flexible_hz(solution.modes),
         acs_bandwidth_hz=blocks["acs"].parameters["bandwidth_hz"],
-    )  # fmt: skip
+    )
 
 
 def analysis_grid(full: Diagram, options: SimulationOptions) -> FrequencyGrid:
@@ -527,8 +539,12 @@ def run_simulation(
         progress(f"{len(variants)} variant(s) on {len(model.grid)} frequencies")
     start = time.perf_counter()
     checker = StabilityChecker(DirectoryPoleStore(fe_cache_dir(cache_dir)))
-    perfs = analyze_variants({name: model.variant(name) for name in variants}, model.grid,
-                             detail=detail, stability=checker)  # fmt: skip
+    perfs = analyze_variants(
+        {name: model.variant(name) for name in variants},
+        model.grid,
+        detail=detail,
+        stability=checker,
+    )
     timings["variants"] = time.perf_counter() - start
     results = {
         name: ModelResult(

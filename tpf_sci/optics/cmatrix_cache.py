@@ -52,9 +52,16 @@ __all__ = [
 CODE_VERSION = "tpf_sci.optics.cmatrix/1"
 #: `DesignVector` fields the optical layout reads.
 OPTICAL_DESIGN_FIELDS = (
-    "n_bays", "frame_height", "primary_diameter", "primary_roc", "primary_conic",
-    "secondary_diameter", "secondary_roc", "secondary_conic", "ps_separation",
-)  # fmt: skip
+    "n_bays",
+    "frame_height",
+    "primary_diameter",
+    "primary_roc",
+    "primary_conic",
+    "secondary_diameter",
+    "secondary_roc",
+    "secondary_conic",
+    "ps_separation",
+)
 #: `ConstantsVector` fields the optical layout reads.
 OPTICAL_CONSTANTS_FIELDS = ("baseline", "n_apertures", "primary_standoff", "image_distance")
 _LAYOUT_ARGUMENTS = ("chief_ray", "return_fold", "extra_fold_node")

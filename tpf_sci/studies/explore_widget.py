@@ -39,13 +39,18 @@ STEPS = 200
 
 def _slider(field: ExploreField, value: float) -> widgets.Widget:
     lo, hi = field.plausible
-    common = {"description": field.label, "continuous_update": False, "readout_format": ".4g",
-              "style": {"description_width": "12em"},
-              "layout": widgets.Layout(width="32em")}  # fmt: skip
+    common = {
+        "description": field.label,
+        "continuous_update": False,
+        "readout_format": ".4g",
+        "style": {"description_width": "12em"},
+        "layout": widgets.Layout(width="32em"),
+    }
     if field.log and lo > 0:
         a, b = math.log10(lo), math.log10(hi)
-        return widgets.FloatLogSlider(value=value, base=10.0, min=a, max=b, step=(b - a) / STEPS,
-                                      **common)  # fmt: skip
+        return widgets.FloatLogSlider(
+            value=value, base=10.0, min=a, max=b, step=(b - a) / STEPS, **common
+        )
     return widgets.FloatSlider(value=value, min=lo, max=hi, step=(hi - lo) / STEPS, **common)
 
 
@@ -67,8 +72,9 @@ class ExplorerWidget(widgets.VBox):
     def __init__(self, explorer: Explorer, output: str = "OPD13") -> None:
         self.explorer = explorer
         self.sliders = {n: _slider(f, explorer.values[n]) for n, f in explorer.fields.items()}
-        self.variant = widgets.Dropdown(options=MODEL_NAMES, value=explorer.variant,
-                                        description="variant")  # fmt: skip
+        self.variant = widgets.Dropdown(
+            options=MODEL_NAMES, value=explorer.variant, description="variant"
+        )
         self.output = widgets.Dropdown(options=OUTPUTS, value=output, description="output")
         self.contributions = widgets.Checkbox(value=False, description="node/axis shares")
         self.status = widgets.HTML()
@@ -111,8 +117,10 @@ class ExplorerWidget(widgets.VBox):
             display(self.figure)
         timing = "" if cpu_s is None else f"update {cpu_s:.3f} s CPU. "
         flags = "; ".join(self.explorer.warnings)
-        self._say(timing + (f"flagged: {flags}" if flags else "within the plausible ranges"),
-                  error=bool(flags))  # fmt: skip
+        self._say(
+            timing + (f"flagged: {flags}" if flags else "within the plausible ranges"),
+            error=bool(flags),
+        )
 
     def _say(self, text: str, error: bool = False) -> None:
         color = "#b00" if error else "#333"

@@ -126,9 +126,15 @@ def test_bad_options():
 
 
 ELLIPTIC = ShapingOptions(
-    order=12, allpass_sections=12, edge="elliptic", ripple_db=0.05, attenuation_db=50.0,
-    band_limit_hz=278.0, band_limit_margin=0.01, quadrature_low_hz=0.05,
-)  # fmt: skip
+    order=12,
+    allpass_sections=12,
+    edge="elliptic",
+    ripple_db=0.05,
+    attenuation_db=50.0,
+    band_limit_hz=278.0,
+    band_limit_margin=0.01,
+    quadrature_low_hz=0.05,
+)
 
 
 def test_elliptic_realization_psd_equals_its_factors():
