@@ -8,6 +8,11 @@ Signal flow::
 
 A variant disables some of the optional blocks ``iso``, ``acs``, ``sn``, ``oc``: the isolator and
 the optical control are bypassed, the ACS feedback path and the sensor noise are removed.
+
+`build_integrated` wires this flow from the blocks' declarations alone (`tpf_sci.wiring.BLOCKS`,
+each block's role and attachment), so an added source or filter
+(`tpf_sci.model.sources.DisturbanceSource`, `tpf_sci.model.sources.OptionalFilter`) takes the
+same path as the built-in ones.
 """
 
 from __future__ import annotations

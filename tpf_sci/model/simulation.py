@@ -172,6 +172,8 @@ class TPFModel:
     and the two blocks a structural change reaches, the modal plant and the ACS (`plant`,
     `acs`; the ACS bandwidth follows the first flexible mode, its gains the inertia). Consumers
     read them here and never rebuild them; a re-analysis swaps them through `with_structure`.
+    Every block's declaration and factory are `components` (`specs`); `rebuilt` makes one block
+    anew for other design or constants values.
     """
 
     design: DesignVector
