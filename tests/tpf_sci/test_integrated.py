@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from blocks import GainBlock, SourceBlock, StateSpaceBlock, WhiteSpectrum
+from models.dof import LOAD_LABELS
 from models.filters import Isolator, OpticalControl, sensor_noise
 from tpf_sci.design.layout import CRITICAL_NODES
 from tpf_sci.model.integrated import (
@@ -23,6 +24,7 @@ from tpf_sci.model.integrated import (
     performance_port,
     select_variant,
     variant_name,
+    with_disturbance_input,
 )
 from tpf_sci.wiring import BLOCKS
 
@@ -125,3 +127,12 @@ def test_a_filter_on_an_unknown_path_is_named():
     bad = (*BLOCKS[:3], dataclasses.replace(BLOCKS[3], at="nowhere"), *BLOCKS[4:])
     with pytest.raises(ValueError, match="filter 'iso': path 'nowhere'"):
         _full(specs=bad)
+
+
+def test_the_disturbance_input_replaces_the_declared_source():
+    full = _full()
+    driven = with_disturbance_input(full)
+    assert "rwa" not in driven.block_names
+    assert driven.input_names == list(LOAD_LABELS)
+    with pytest.raises(ValueError, match="has no source 'odl'"):
+        with_disturbance_input(full, "odl")
