@@ -11,13 +11,13 @@ import pytest
 
 from blocks.freqgrid import frequency_grid
 from blocks.performance import analyze
+from tpf_sci.cli.study import add_sweep_parser
 from tpf_sci.design.vector import DesignError
 from tpf_sci.model.presets import small_model
 from tpf_sci.model.simulation import build_model
 from tpf_sci.studies.trades import (
     BlockSweep,
     TradeEvaluator,
-    add_sweep_parser,
     fe_rms_gradient,
     fe_sensitivities,
     follow_contour,
@@ -114,8 +114,9 @@ def test_sweep_psd_equals_engine_auto_psd(model, grid, sweep, scalar):
     cut = BlockSweep(model.variant(VARIANT), ["iso.corner_hz"], grid) if scalar else sweep
     assert cut.uses_scalar_path == scalar
     point = cut.evaluate(values, psd=True)
-    ref = analyze(_changed(model.variant(VARIANT), values), grid, modal=False,
-                  check_stability=False)  # fmt: skip
+    ref = analyze(
+        _changed(model.variant(VARIANT), values), grid, modal=False, check_stability=False
+    )
     assert point.psd.shape == ref.auto_psd.shape
     assert np.max(np.abs(point.psd - ref.auto_psd)) < 1e-10 * ref.auto_psd.max()
     assert cut.evaluate(values).psd is None

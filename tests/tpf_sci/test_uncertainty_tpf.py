@@ -15,15 +15,12 @@ import pytest
 
 from blocks.performance import analyze
 from blocks.uncertainty import LogNormal, Normal, UncertaintyError, Uniform
+from tpf_sci.cli.run_uncertainty import parse_params
+from tpf_sci.cli.study import add_uncertainty_parser
 from tpf_sci.design.vector import ConstantsVector, DesignVector, save_design
 from tpf_sci.model.integrated import OUTPUTS
-from tpf_sci.studies.uncertainty import (
-    ReanalysisData,
-    TPFUncertaintyModel,
-    add_uncertainty_parser,
-    parse_params,
-    run_uncertainty,
-)
+from tpf_sci.studies.uncertainty import ReanalysisData, TPFUncertaintyModel
+from tpf_sci.studies.uncertainty_report import run_uncertainty
 from tpf_sci.vocabulary import requirements
 
 DESIGN = DesignVector(n_bays=4, element_radius=0.01016, frame_width=1.0, frame_height=1.0)
@@ -113,7 +110,7 @@ def test_wheel_speed_range_rebuilds_the_disturbance(model, func, reference):
     np.testing.assert_allclose([nominal[o] for o in OUTPUTS], reference, rtol=1e-3)
     slower = func({"wheel_speed_max_rpm": 1500.0}, model)
     assert any(not math.isclose(slower[o], nominal[o], rel_tol=1e-3) for o in OUTPUTS)
-    with pytest.raises(UncertaintyError, match="wheel_speed_min_rpm"):
+    with pytest.raises(UncertaintyError, match="wheel_speed_max_rpm must be > 0"):
         func({"wheel_speed_max_rpm": -5.0}, model)
 
 
