@@ -53,12 +53,18 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from blocks.freqgrid import FrequencyGrid, grid_plan
-from blocks.performance import analyze, trapezoid_weights
-from blocks.spectra import FunctionSpectrum
-from blocks.sweep import BlockSweep
+from blocks.performance import trapezoid_weights
+from blocks.spectra import FunctionSpectrum, Spectrum
 from tpf_sci.design.validity import RANGES, ValidityError, relation_warnings
 from tpf_sci.design.vector import ConstantsVector, DesignError, DesignVector
-from tpf_sci.model.integrated import COMPONENTS, OUTPUTS, components_of
+from tpf_sci.model.integrated import OUTPUTS, components_of
+from tpf_sci.studies.explore_core import (
+    CoreParts,
+    core_parts,
+    group_rows,
+    plant_rows,
+    unstable_poles,
+)
 from tpf_sci.studies.trades.fe import (
     BASIS_MARGIN,
     plant_basis,
@@ -95,6 +101,10 @@ STRUCTURAL_MAX_SCALE = 1.25
 #: Accuracy of the structural fields: largest relative RMS difference from a full FE
 #: re-analysis measured at scale factors 0.8 and 1.2 (the modulus study's criterion).
 STRUCTURAL_RTOL = 2e-3
+#: Isolator settings whose core responses are kept (the last ones visited).
+CORE_CACHE = 4
+#: How the stability warnings begin.
+_LOOP = "closed loop of"
 
 
 @dataclass(frozen=True)
@@ -233,12 +243,13 @@ class Explorer:
         self._grid: FrequencyGrid = model.grid  # built by build_model from this plan
         self._plan = grid_plan(model.full, points_per_bandwidth=self._density)
         self._noise: tuple[float, np.ndarray] | None = None
-        self._split: tuple[tuple, Any] | None = None
-        self._cuts: dict[str, BlockSweep] = {}
-        self._core: dict[str, tuple[tuple, np.ndarray]] = {}
-        self._eager = True
+        self._disturbance: np.ndarray | None = None
+        self._parts: dict[bool, CoreParts] = {}
+        self._core: dict[tuple, tuple[np.ndarray, np.ndarray, int | None]] = {}
+        self._groups: dict[int, tuple[list[tuple[str, str]], np.ndarray]] = {}
+        self._unstable: int | None = 0
         self.psd = self._evaluate()
-        self._eager = False
+        self.warnings += self._stability_warnings()
         self.nominal_rms = dict(self.rms)
 
     # ---------------------------------------------------------------------------- state
@@ -250,7 +261,9 @@ class Explorer:
     @variant.setter
     def variant(self, name: str) -> None:
         self._variant = self._checked_variant(name)
+        self.warnings = tuple(w for w in self.warnings if not w.startswith(_LOOP))
         self.psd = self._evaluate()
+        self.warnings += self._stability_warnings()
 
     @property
     def _density(self) -> float:
@@ -268,9 +281,33 @@ class Explorer:
 
     @property
     def rms(self) -> dict[str, float]:
-        """RMS of every output at the current values, SI."""
+        """RMS of every output at the current values, SI; NaN when the closed loop is
+        unstable (`unstable_poles`: the RMS is undefined)."""
         variance = trapezoid_weights(self.f_hz) @ self.psd
+        if self._unstable:
+            variance = np.full(len(OUTPUTS), np.nan)
         return dict(zip(OUTPUTS, map(float, np.sqrt(variance)), strict=True))
+
+    @property
+    def unstable_poles(self) -> int | None:
+        """Poles of the variant's closed loop (the ACS through the isolator and the plant) in
+        the right half-plane at the current values: 0 when it is stable (or has no loop),
+        None when the Nyquist count could not be resolved (flagged in `warnings`)."""
+        return self._unstable
+
+    @property
+    def stable(self) -> bool | None:
+        """Whether the variant is stable at the current values (None: undecided)."""
+        return None if self._unstable is None else self._unstable == 0
+
+    def _stability_warnings(self) -> tuple[str, ...]:
+        if self._unstable is None:
+            return (f"{_LOOP} {self._variant}: stability undecided (the phase of the loop's "
+                    "return difference is not resolved); the RMS may be meaningless",)  # fmt: skip
+        if self._unstable:
+            return (f"{_LOOP} {self._variant} is UNSTABLE: {self._unstable} closed-loop "
+                    "pole(s) in the right half-plane; the RMS is undefined (NaN)",)  # fmt: skip
+        return ()
 
     @property
     def margins(self) -> dict[str, float]:
@@ -325,6 +362,7 @@ class Explorer:
         except Exception:
             self.values, self.warnings = previous
             raise
+        self.warnings += self._stability_warnings()
         return self.rms
 
     def _checked(self, values: dict[str, float], changed: Mapping[str, float]) -> dict:
@@ -389,28 +427,38 @@ class Explorer:
         return full
 
     def _evaluate(self) -> np.ndarray:
-        """Auto-PSD ``(nf, 15)`` of the variant's outputs at the current values."""
+        """Auto-PSD ``(nf, 15)`` of the variant's outputs at the current values; also decides
+        the closed loop's stability (`unstable_poles`)."""
         key = self._structure_key(self.values)
         if key != self._structure.key:
             self._structure = self._rebuilt_structure(key)
-            self._cuts.clear()
-            self._core.clear()
+            self._invalidate()
         full = self._full()
         plan = grid_plan(full, points_per_bandwidth=self._density)
         if not plan.same_as(self._plan):
             self._plan, self._grid = plan, plan.build()
-            self._cuts.clear()
-            self._core.clear()
+            self._invalidate()
             self._noise = None
         enabled = components_of(self._variant)
-        core_psd = self._core_psd(full, enabled)
-        f = self.f_hz
-        total = core_psd
+        total = self._core_psd(full, enabled)
         if "sn" in enabled:
             total = total + self._noise_psd(full.block("sn"))
         if "oc" in enabled:
-            total = total * np.abs(full.block("oc").scalar_response(f))[:, None] ** 2
+            total = total * self._oc_gain(full, enabled)[:, None]
         return total
+
+    def _invalidate(self) -> None:
+        """Forget what depends on the structure or the grid."""
+        self._parts.clear()
+        self._core.clear()
+        self._groups.clear()
+        self._disturbance = None
+
+    def _oc_gain(self, full, enabled: frozenset[str]) -> np.ndarray:
+        """``|h_oc(f)|^2`` of the optical control (1 without it)."""
+        if "oc" not in enabled:
+            return np.ones(self.f_hz.size)
+        return np.abs(full.block("oc").scalar_response(self.f_hz)) ** 2
 
     def _noise_psd(self, sn) -> np.ndarray:
         """Sensor-noise auto-PSDs ``(nf, 15)``: the unit-level spectrum cached per corner,
@@ -418,39 +466,36 @@ class Explorer:
         corner, level = sn.parameters["corner_hz"], sn.parameters["level"]
         if self._noise is None or self._noise[0] != corner:
             spectrum = sn.with_parameters(level=1.0).spectrum
-            # the library's sensor noise is a FunctionSpectrum; evaluate it without the
-            # positive-semidefinite check of every matrix (its formula is diagonal, >= 0)
-            S = (
-                spectrum.func(self.f_hz)
-                if isinstance(spectrum, FunctionSpectrum)
-                else spectrum(self.f_hz)
-            )
-            self._noise = (corner, np.einsum("fii->fi", S).real)
+            self._noise = (corner, np.einsum("fii->fi", _unchecked(spectrum, self.f_hz)).real)
         return level**2 * self._noise[1]
 
+    def _core_parts(self, full, acs: bool) -> CoreParts:
+        """The core's open-loop parts on the current grid and structure (`core_parts`)."""
+        if acs not in self._parts:
+            if self._disturbance is None:
+                self._disturbance = _unchecked(full.block("rwa").spectrum, self.f_hz)
+            self._parts[acs] = core_parts(full, self.f_hz, self._disturbance, acs)
+        return self._parts[acs]
+
+    def _core_state(self, full, enabled: frozenset[str]) -> tuple[CoreParts, Any, tuple]:
+        """The core's parts, its isolator (None: bypassed) and their cache key."""
+        parts = self._core_parts(full, "acs" in enabled)
+        iso = full.block("iso") if "iso" in enabled else None
+        key = ("acs" in enabled, None if iso is None else tuple(iso.parameters.items()))
+        return parts, iso, key
+
     def _core_psd(self, full, enabled: frozenset[str]) -> np.ndarray:
-        """``S_c``: PSD of the variant without ``oc`` and ``sn``, cached per isolator values."""
-        core = [c for c in enabled if c in ("iso", "acs")]
-        name = "core_" + "_".join(sorted(core))
-        iso = full.block("iso").parameters
-        key = (iso["corner_hz"], iso["damping"]) if "iso" in core else ()
-        if name in self._core and self._core[name][0] == key:
-            return self._core[name][1]
-        diagram = full.variant(disable=[c for c in COMPONENTS if c not in core], name=name)
-        # the cut costs about twice one analysis: build it once the isolator has moved on
-        # this structure and grid (or at construction), otherwise analyse the core once
-        if "iso" in core and (name in self._cuts or name in self._core or self._eager):
-            if name not in self._cuts:
-                self._cuts[name] = BlockSweep(diagram, ["iso.corner_hz", "iso.damping"],
-                                              self._grid, outputs=OUTPUTS)  # fmt: skip
-            point = self._cuts[name].evaluate({"iso.corner_hz": key[0], "iso.damping": key[1]},
-                                              psd=True)  # fmt: skip
-            psd = point.psd
-        else:
-            perf = analyze(diagram, self._grid, outputs=OUTPUTS, check_stability=False)
-            psd = perf.auto_psd
-        self._core[name] = (key, psd)
-        return psd
+        """``S_c``: PSD of the variant without ``oc`` and ``sn``, cached per isolator values,
+        with the closed loop's right-half-plane poles (`unstable_poles`)."""
+        parts, iso, key = self._core_state(full, enabled)
+        if key not in self._core:
+            h = None if iso is None else iso.scalar_response(self.f_hz)
+            W = parts.transfer(h)
+            while len(self._core) >= CORE_CACHE:
+                self._core.pop(next(iter(self._core)))
+            self._core[key] = (W, parts.output_psd(W), unstable_poles(parts, iso))
+        self._unstable = self._core[key][2]
+        return self._core[key][1]
 
     # ---------------------------------------------------------------------------- views
     def cumulative_rms(self, output: str) -> np.ndarray:
@@ -478,21 +523,43 @@ class Explorer:
         return fn, np.diff(at) / cum[-1]
 
     def contributions(self, output: str, by: str = "node") -> dict[str, float]:
-        """Shares of ``output``'s variance by critical node or axis at the current values
-        (`tpf_sci.analysis.contributions.grouped_shares`), largest magnitude first, with
-        ``"bypass"`` the sensor noise's part. The split of every output over the Cmatrix columns
-        costs one composition of the variant (seconds on the nominal model); it is kept until the
-        values or the variant change."""
-        from blocks.contributions import input_contributions
-        from tpf_sci.analysis.contributions import grouped_shares
-        from tpf_sci.model.integrated import select_variant
+        """Shares of ``output``'s variance by critical node or axis (``by``) at the current
+        values, largest magnitude first, with ``"bypass"`` the sensor noise's part: the split
+        of `tpf_sci.analysis.contributions.grouped_shares` over the Cmatrix's inputs (the
+        engine's `blocks.contributions.input_contributions`), computed for this output's groups
+        only. Their open-loop rows (one modal product) are kept per output until the structure
+        or the grid changes; a change of any other field costs a few small products."""
+        o = _index(output)
+        if by not in ("node", "axis"):
+            raise DesignError(f"by must be 'node' or 'axis', got {by!r}")
+        full, enabled = self._full(), components_of(self._variant)
+        parts, _, key = self._core_state(full, enabled)
+        self._core_psd(full, enabled)
+        W = self._core[key][0]
+        groups, P = self._group_responses(full, parts, o)
+        weights = trapezoid_weights(self.f_hz) * self._oc_gain(full, enabled)
+        yc = np.conj(np.einsum("fi,fij->fj", parts.Pc[:, o], W))
+        cross = np.einsum("fgi,fij,fjk,fk->fg", P, W, parts.S, yc, optimize=True).real
+        total = trapezoid_weights(self.f_hz) @ self.psd[:, o]
+        shares = {name: float(v) for (kind, name), v in zip(groups, weights @ cross / total,
+                                                            strict=True) if kind == by}  # fmt: skip
+        shares["bypass"] = (
+            float(weights @ self._noise_psd(full.block("sn"))[:, o] / total)
+            if "sn" in enabled
+            else 0.0
+        )
+        return dict(sorted(shares.items(), key=lambda kv: -abs(kv[1])))
 
-        _index(output)
-        key = (self._variant, tuple(self.values.items()))
-        if self._split is None or self._split[0] != key:
-            diagram = select_variant(self._full(), self._variant)
-            self._split = (key, input_contributions(diagram, "cmatrix", self._grid))
-        return grouped_shares(self._split[1], output, by)
+    def _group_responses(self, full, parts: CoreParts, o: int):
+        """Groups of output ``o`` and their open-loop rows ``(nf, n_groups, 6)``, kept for the
+        last two outputs."""
+        if o not in self._groups:
+            groups, R = group_rows(full, o, ("node", "axis"))
+            P = plant_rows(parts.omega, parts.zeta, R, self.f_hz)
+            while len(self._groups) >= 2:
+                self._groups.pop(next(iter(self._groups)))
+            self._groups[o] = (groups, P.reshape(self.f_hz.size, len(groups), 6))
+        return self._groups[o]
 
     def figure(self, output: str = "OPD13", contributions: bool = True, **fields) -> Figure:
         """`update` with ``fields`` and the explorer's panels as one figure (`explore_figure`)."""
@@ -509,6 +576,13 @@ class Explorer:
         from tpf_sci.studies.explore_widget import ExplorerWidget
 
         return ExplorerWidget(self, output)
+
+
+def _unchecked(spectrum: Spectrum, f_hz: np.ndarray) -> np.ndarray:
+    """A spectrum's PSD on ``f_hz``; a library `FunctionSpectrum` is evaluated without its
+    positive-semidefinite check of every matrix (the integrated model's spectra are checked
+    where they are built: the wheel PSDs inside, the sensor noise is diagonal and >= 0)."""
+    return spectrum.func(f_hz) if isinstance(spectrum, FunctionSpectrum) else spectrum(f_hz)
 
 
 def _index(output: str) -> int:

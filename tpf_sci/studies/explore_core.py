@@ -1,0 +1,250 @@
+"""The explorer's core, evaluated from the modal plant's terms: the integrated model without the
+optical control and the sensor noise (disturbance ``rwa``, summing junction ``acs_sum``,
+isolator ``iso``, plant, Cmatrix, attitude control ``acs``), its closed-loop stability, and the
+split of an output's variance over the critical nodes and axes.
+
+Per frequency, with ``P_c`` (15 x 6) and ``P_t`` (3 x 6) the plant's responses from its six
+RWA-node inputs to the Cmatrix outputs and to the bus rotations the ACS reads, ``K`` (3 x 3)
+the attitude controller, ``[D | E]`` the summing junction (disturbance, torque), ``h`` the
+isolator's scalar filter (1 when it is bypassed, ``K = 0`` without the ACS) and ``S`` the
+disturbance PSD (6 x 6), the isolator's output is ``v = W d`` and::
+
+    W = h (I - h E K P_t)^-1 D,    S_c = diag(P_c W S W^H P_c^H)
+
+the auto-PSD of the Cmatrix outputs, as `blocks.performance.analyze` composes it. ``P_c`` and
+``P_t`` are ``sum_k r_k g_k(f)``: real residues ``r_k`` (the Cmatrix-folded output rows of mode
+``k`` times its input row, fixed per structure) and the modal terms
+``g_k = 1 / (w_k^2 - w^2 + 2 i zeta w_k w)``, computed a chunk of frequencies at a time and
+multiplied at once (one real GEMM per chunk, `plant_rows`). Only they depend on the modal
+damping and the structure; the isolator changes ``h`` only.
+
+Stability: the loop closes through the isolator, the plant and the ACS, all stable by
+themselves except for the plant's rigid-body modes (poles at 0). The closed loop's poles in the
+right half-plane are the zeros there of the return difference ``F(s) = det(I - h K P_t E)``
+(3 x 3), counted by the Nyquist criterion along the imaginary axis indented to the right of
+``s = 0`` (`unstable_poles`): ``Z = m / 2 - (arg F(j inf) - arg F(j 0+)) / pi`` with ``m`` the
+order of the pole of ``F`` at 0 (read from the slope of ``|F|`` at the lowest frequency),
+``arg F(j 0+)`` the phase of ``c (j w)^-m`` (``c`` real) and ``F(j inf) = 1``. The phase is
+followed on the analysis grid, extended three decades below it, and refined by bisection where
+it turns by more than `MAX_PHASE_STEP` between points. Tested against the eigenvalues of the
+assembled closed loop (`blocks.stability`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from blocks.diagram import Diagram
+from tpf_sci.design.vector import DesignError
+
+__all__ = [
+    "CHUNK",
+    "MAX_PHASE_STEP",
+    "CoreParts",
+    "core_parts",
+    "group_rows",
+    "plant_rows",
+    "unstable_poles",
+]
+
+#: Frequencies per chunk of the modal product (its modal terms stay in cache).
+CHUNK = 512
+#: Largest phase turn of the return difference between neighbouring points, rad.
+MAX_PHASE_STEP = np.pi / 4
+#: Bisection rounds of the phase refinement, and extra points below the grid.
+REFINE_ROUNDS, LOW_DECADES, LOW_POINTS = 12, 3.0, 60
+
+
+def plant_rows(omega: np.ndarray, zeta: np.ndarray, R: np.ndarray, f_hz: np.ndarray) -> np.ndarray:
+    """``sum_k R[:, k] g_k(f)``, complex ``(nf, n_rows)``, with the modal terms ``g_k`` of
+    natural frequencies ``omega`` (rad/s) and damping ratios ``zeta`` (`models.structure.modal.
+    modal_transfer`'s formula), a chunk of `CHUNK` frequencies at a time."""
+    out = np.empty((f_hz.size, R.shape[0]), dtype=complex)
+    wk2 = (omega**2)[:, None]
+    c = (-2 * zeta * omega)[:, None]
+    for start in range(0, f_hz.size, CHUNK):
+        w = 2 * np.pi * f_hz[start : start + CHUNK]
+        a = wk2 - w**2
+        b = c * w
+        scale = a * a
+        scale += b * b
+        np.reciprocal(scale, out=scale)
+        a *= scale
+        b *= scale
+        out.real[start : start + CHUNK] = (R @ a).T
+        out.imag[start : start + CHUNK] = (R @ b).T
+    return out
+
+
+@dataclass(frozen=True)
+class CoreParts:
+    """The core's open-loop parts on one grid for one structure (module notes).
+
+    Attributes
+    ----------
+    f_hz : (nf,) grid, Hz
+    omega, zeta : (n_modes,) the plant's natural frequencies (rad/s) and damping ratios
+    B : (n_modes, 6) the plant's input mode shapes (``Phi_in^T``)
+    Ct : (3, n_modes) the bus-rotation rows the ACS reads
+    Pc : (nf, 15, 6) plant to Cmatrix outputs, m or rad per N or N m
+    Pt : (nf, 3, 6) plant to the ACS's angles, rad per N or N m
+    K : (nf, 3, 3) or None, the ACS's response (None: no ACS in the core)
+    D, E : (6, 6), (6, 3) the summing junction's disturbance and torque columns
+    S : (nf, 6, 6) the disturbance PSD, one-sided per Hz
+    acs : the ACS block (for the stability check's refinement), or None
+    """
+
+    f_hz: np.ndarray
+    omega: np.ndarray
+    zeta: np.ndarray
+    B: np.ndarray
+    Ct: np.ndarray
+    Pc: np.ndarray
+    Pt: np.ndarray
+    K: np.ndarray | None
+    D: np.ndarray
+    E: np.ndarray
+    S: np.ndarray
+    acs: object
+
+    def transfer(self, h: np.ndarray | None) -> np.ndarray:
+        """``W`` ``(nf, 6, 6)``: the isolator's output per unit disturbance (``h`` None: the
+        isolator bypassed)."""
+        hh = np.ones(self.f_hz.size) if h is None else h
+        W = hh[:, None, None] * self.D[None]
+        if self.K is None:
+            return W
+        M = np.eye(6)[None] - hh[:, None, None] * (self.E[None] @ (self.K @ self.Pt))
+        return np.linalg.solve(M, W)
+
+    def output_psd(self, W: np.ndarray) -> np.ndarray:
+        """``S_c`` ``(nf, 15)`` for the transfer ``W`` (`transfer`)."""
+        return _diag_quad(self.Pc @ W, self.S)
+
+    def return_difference(self, h: np.ndarray | None) -> np.ndarray:
+        """``F = det(I - h K P_t E)`` on the grid, ``(nf,)`` (1 without the ACS)."""
+        if self.K is None:
+            return np.ones(self.f_hz.size, dtype=complex)
+        hh = np.ones(self.f_hz.size) if h is None else h
+        L = hh[:, None, None] * (self.K @ (self.Pt @ self.E))
+        return np.linalg.det(np.eye(3)[None] - L)
+
+    def return_difference_at(self, f_hz: np.ndarray, iso) -> np.ndarray:
+        """``F`` at any frequencies (the modal sum evaluated there), ``iso`` None: bypassed."""
+        R = (self.Ct[:, None, :] * self.B.T[None]).reshape(-1, self.omega.size)
+        Pt = plant_rows(self.omega, self.zeta, R, f_hz).reshape(f_hz.size, 3, 6)
+        h = np.ones(f_hz.size) if iso is None else iso.scalar_response(f_hz)
+        L = h[:, None, None] * (self.acs.response(f_hz) @ (Pt @ self.E))
+        return np.linalg.det(np.eye(3)[None] - L)
+
+
+def _diag_quad(Y: np.ndarray, S: np.ndarray) -> np.ndarray:
+    """``Re diag(Y S Y^H)`` per frequency, ``(nf, n_rows)``."""
+    return np.sum((Y @ S) * np.conj(Y), axis=2).real
+
+
+def _drivers(diagram: Diagram, block: str, source: str) -> np.ndarray:
+    """Output indices of ``source`` driving each input of ``block`` (an error otherwise)."""
+    drivers = diagram.input_drivers(block)
+    if any(d is None or d[0] != source for d in drivers):
+        raise DesignError(f"explorer: {block!r} must be driven by {source!r} only, got {drivers}")
+    return np.array([d[1] for d in drivers])
+
+
+def core_parts(full: Diagram, f_hz: np.ndarray, disturbance: np.ndarray, acs: bool) -> CoreParts:
+    """The `CoreParts` of the integrated diagram ``full`` (every block enabled) on ``f_hz``.
+
+    Parameters
+    ----------
+    full : Diagram
+        The integrated diagram at the explorer's values (`tpf_sci.model.integrated`).
+    f_hz : (nf,) grid, Hz
+    disturbance : (nf, 6, 6) the PSD of ``rwa`` on ``f_hz``
+    acs : bool
+        Whether the core closes the attitude loop.
+
+    Raises
+    ------
+    DesignError
+        A diagram wired otherwise than the integrated model's core.
+    """
+    plant, total = full.block("plant"), full.block("acs_sum")
+    if list(_drivers(full, "plant", "iso")) != list(range(6)):
+        raise DesignError("explorer: the plant's six inputs must be the isolator's outputs")
+    if list(_drivers(full, "iso", "acs_sum")) != list(range(6)):
+        raise DesignError("explorer: the isolator's inputs must be the summing junction's")
+    sum_drivers = full.input_drivers("acs_sum")
+    if [d[0] if d else None for d in sum_drivers] != ["rwa"] * 6 + ["acs"] * 3:
+        raise DesignError(f"explorer: acs_sum must add rwa (6) and acs (3), got {sum_drivers}")
+    C = np.asarray(plant.phi_out)
+    Cc = np.asarray(full.block("cmatrix").matrix) @ C[_drivers(full, "cmatrix", "plant")]
+    Ct = C[_drivers(full, "acs", "plant")]
+    B = np.asarray(plant.phi_in).T
+    rows = np.vstack([Cc, Ct])
+    R = (rows[:, None, :] * B.T[None]).reshape(-1, B.shape[0])
+    omega, zeta = np.asarray(plant.omega, float), np.asarray(plant.zeta, float)
+    P = plant_rows(omega, zeta, R, f_hz).reshape(f_hz.size, rows.shape[0], 6)
+    M = np.asarray(total.matrix, float)
+    acs_block = full.block("acs")
+    return CoreParts(
+        f_hz, omega, zeta, B, Ct, P[:, : Cc.shape[0]], P[:, Cc.shape[0] :],
+        acs_block.response(f_hz) if acs else None, M[:, :6], M[:, 6:], disturbance,
+        acs_block if acs else None,
+    )  # fmt: skip
+
+
+def group_rows(
+    full: Diagram, output: int, keys: Sequence[str]
+) -> tuple[list[tuple[str, str]], np.ndarray]:
+    """Cmatrix row ``output`` split over the critical nodes and the axes of its inputs: the
+    groups ``(by, name)`` (``by`` in ``keys``: ``"node"``, ``"axis"``) and their residues
+    ``(n_groups * 6, n_modes)`` (each group's folded output row times the plant's input rows),
+    in the order of the groups."""
+    plant, cmatrix = full.block("plant"), full.block("cmatrix")
+    C = np.asarray(plant.phi_out)[_drivers(full, "cmatrix", "plant")]
+    row = np.asarray(cmatrix.matrix)[output]
+    part = {"node": 1, "axis": 2}
+    groups, folded = [], []
+    for by in keys:
+        names = [n.split(":")[part[by]] for n in cmatrix.input_names]
+        for name in dict.fromkeys(names):
+            sel = np.array([n == name for n in names])
+            groups.append((by, name))
+            folded.append(row[sel] @ C[sel])
+    rows = np.array(folded)
+    B = np.asarray(plant.phi_in).T
+    return groups, (rows[:, None, :] * B.T[None]).reshape(-1, B.shape[0])
+
+
+def unstable_poles(parts: CoreParts, iso) -> int | None:
+    """Closed-loop poles of the core in the open right half-plane (module notes), or None when
+    the Nyquist count cannot be resolved (the phase unresolved after `REFINE_ROUNDS`
+    bisections, or no clear pole order at 0). ``iso`` None: the isolator bypassed."""
+    if parts.K is None:
+        return 0
+    f = parts.f_hz
+    low = np.geomspace(f[0] * 10.0**-LOW_DECADES, f[0], LOW_POINTS, endpoint=False)
+    h = None if iso is None else iso.scalar_response(f)
+    freqs = np.concatenate([low, f])
+    F = np.concatenate([parts.return_difference_at(low, iso), parts.return_difference(h)])
+    for _ in range(REFINE_ROUNDS):
+        step = np.abs(np.angle(F[1:] / F[:-1]))
+        coarse = np.flatnonzero(step > MAX_PHASE_STEP)
+        if not coarse.size:
+            break
+        mid = np.sqrt(freqs[coarse] * freqs[coarse + 1])
+        freqs = np.insert(freqs, coarse + 1, mid)
+        F = np.insert(F, coarse + 1, parts.return_difference_at(mid, iso))
+    else:
+        return None
+    slope = np.log(np.abs(F[1] / F[0])) / np.log(freqs[1] / freqs[0])
+    m = round(-slope)
+    if abs(slope + m) > 0.1 or abs(F[-1] - 1) > 0.1:
+        return None
+    phase = np.concatenate([[np.angle(F[0])], np.angle(F[1:] / F[:-1])]).cumsum()
+    start = -m * np.pi / 2 + np.pi * np.round((phase[0] + m * np.pi / 2) / np.pi)
+    end = 2 * np.pi * np.round(phase[-1] / (2 * np.pi))
+    return round(float(m / 2 - (end - start) / np.pi))
