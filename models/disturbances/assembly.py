@@ -14,7 +14,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from models.disturbances.broadband import SpeedRange, band_edges, wheel_psd
+from models.disturbances.broadband import (
+    SpeedRange,
+    band_edges,
+    table_psd,
+    wheel_psd,
+    wheel_psd_terms,
+)
 from models.disturbances.errors import DisturbanceError
 from models.disturbances.wheel import WheelModel, ithaco_e_wheel
 
@@ -178,7 +184,18 @@ class WheelAssembly:
 
         DOF order (Fx, Fy, Fz, Tx, Ty, Tz); convention ``S_ij = E[U_i U_j^*]`` (see `broadband`).
         """
-        return self.wheel_psds(f_hz).sum(axis=0)
+        f = np.asarray(f_hz, dtype=float)
+        S = np.zeros((f.size, 6, 6), dtype=complex)
+        patterns: dict[int, np.ndarray] = {}  # per table: its pattern summed over the mounts
+        tables = {}
+        for m in self.mounts:
+            T = m.transform
+            for table, pattern in wheel_psd_terms(self.wheel, m.spin_sense):
+                tables[id(table)] = table
+                patterns[id(table)] = patterns.get(id(table), 0.0) + T @ pattern @ T.T
+        for key, table in tables.items():  # the wheels are identical: one scalar PSD per table
+            S += table_psd(table, f, self.speeds)[:, None, None] * patterns[key]
+        return S
 
     def band_edges(self) -> np.ndarray:
         """Frequencies (Hz) where the PSD is discontinuous; put them on integration grids."""

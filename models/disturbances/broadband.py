@@ -122,17 +122,30 @@ def wheel_psd(
         Hermitian PSD matrices, shape (n_f, 6, 6), DOF order (Fx, Fy, Fz, Tx, Ty, Tz), units
         N^2/Hz, N^2 m/Hz, (N*m)^2/Hz.
     """
-    s = _spin(spin_sense)
     f = _frequencies(f_hz)
     S = np.zeros((f.size, 6, 6), dtype=complex)
-    for table, (i, j) in ((wheel.radial_force, (0, 1)), (wheel.radial_torque, (3, 4))):
-        p = table_psd(table, f, speeds)
-        S[:, i, i] = p
-        S[:, j, j] = p
-        S[:, i, j] = 1j * s * p
-        S[:, j, i] = -1j * s * p
-    S[:, 2, 2] = table_psd(wheel.axial_force, f, speeds)
+    for table, pattern in wheel_psd_terms(wheel, spin_sense):
+        S += table_psd(table, f, speeds)[:, None, None] * pattern
     return S
+
+
+def wheel_psd_terms(
+    wheel: WheelModel, spin_sense: int = 1
+) -> list[tuple[HarmonicTable, np.ndarray]]:
+    """`wheel_psd` as a sum of scalar PSDs times constant matrices: ``(table, pattern)`` pairs,
+    ``S(f) = sum table_psd(table, f) * pattern`` (patterns ``(6, 6)`` complex, Hermitian:
+    the radial pairs with their ``+/-1j`` rotating cross terms, the axial force)."""
+    s = _spin(spin_sense)
+    terms = []
+    for table, (i, j) in ((wheel.radial_force, (0, 1)), (wheel.radial_torque, (3, 4))):
+        pattern = np.zeros((6, 6), dtype=complex)
+        pattern[i, i] = pattern[j, j] = 1.0
+        pattern[i, j], pattern[j, i] = 1j * s, -1j * s
+        terms.append((table, pattern))
+    axial = np.zeros((6, 6), dtype=complex)
+    axial[2, 2] = 1.0
+    terms.append((wheel.axial_force, axial))
+    return terms
 
 
 def band_edges(wheel: WheelModel, speeds: SpeedRange) -> np.ndarray:

@@ -490,10 +490,10 @@ class Explorer:
         parts, iso, key = self._core_state(full, enabled)
         if key not in self._core:
             h = None if iso is None else iso.scalar_response(self.f_hz)
-            W = parts.transfer(h)
+            W, F = parts.transfer(h)
             while len(self._core) >= CORE_CACHE:
                 self._core.pop(next(iter(self._core)))
-            self._core[key] = (W, parts.output_psd(W), unstable_poles(parts, iso))
+            self._core[key] = (W, parts.output_psd(W), unstable_poles(parts, iso, F))
         self._unstable = self._core[key][2]
         return self._core[key][1]
 

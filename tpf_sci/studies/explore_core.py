@@ -110,27 +110,23 @@ class CoreParts:
     S: np.ndarray
     acs: object
 
-    def transfer(self, h: np.ndarray | None) -> np.ndarray:
-        """``W`` ``(nf, 6, 6)``: the isolator's output per unit disturbance (``h`` None: the
-        isolator bypassed)."""
+    def transfer(self, h: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """``W`` ``(nf, 6, 6)``, the isolator's output per unit disturbance, and the return
+        difference ``F = det(I - h K P_t E)`` ``(nf,)`` (``h`` None: the isolator bypassed;
+        without the ACS ``W = h D``, ``F = 1``). The loop is closed on the three torques:
+        ``W = h (D + h E X)``, ``(I - h K P_t E) X = K P_t D``."""
         hh = np.ones(self.f_hz.size) if h is None else h
-        W = hh[:, None, None] * self.D[None]
         if self.K is None:
-            return W
-        M = np.eye(6)[None] - hh[:, None, None] * (self.E[None] @ (self.K @ self.Pt))
-        return np.linalg.solve(M, W)
+            return hh[:, None, None] * self.D[None], np.ones(self.f_hz.size, dtype=complex)
+        KP = self.K @ self.Pt
+        A = np.eye(3)[None] - hh[:, None, None] * (KP @ self.E)
+        X = np.linalg.solve(A, KP @ self.D)
+        W = hh[:, None, None] * (self.D[None] + hh[:, None, None] * (self.E[None] @ X))
+        return W, np.linalg.det(A)
 
     def output_psd(self, W: np.ndarray) -> np.ndarray:
         """``S_c`` ``(nf, 15)`` for the transfer ``W`` (`transfer`)."""
         return _diag_quad(self.Pc @ W, self.S)
-
-    def return_difference(self, h: np.ndarray | None) -> np.ndarray:
-        """``F = det(I - h K P_t E)`` on the grid, ``(nf,)`` (1 without the ACS)."""
-        if self.K is None:
-            return np.ones(self.f_hz.size, dtype=complex)
-        hh = np.ones(self.f_hz.size) if h is None else h
-        L = hh[:, None, None] * (self.K @ (self.Pt @ self.E))
-        return np.linalg.det(np.eye(3)[None] - L)
 
     def return_difference_at(self, f_hz: np.ndarray, iso) -> np.ndarray:
         """``F`` at any frequencies (the modal sum evaluated there), ``iso`` None: bypassed."""
@@ -219,17 +215,17 @@ def group_rows(
     return groups, (rows[:, None, :] * B.T[None]).reshape(-1, B.shape[0])
 
 
-def unstable_poles(parts: CoreParts, iso) -> int | None:
+def unstable_poles(parts: CoreParts, iso, F_grid: np.ndarray) -> int | None:
     """Closed-loop poles of the core in the open right half-plane (module notes), or None when
     the Nyquist count cannot be resolved (the phase unresolved after `REFINE_ROUNDS`
-    bisections, or no clear pole order at 0). ``iso`` None: the isolator bypassed."""
+    bisections, or no clear pole order at 0). ``iso`` None: the isolator bypassed;
+    ``F_grid``: the return difference on the grid (`CoreParts.transfer`)."""
     if parts.K is None:
         return 0
     f = parts.f_hz
     low = np.geomspace(f[0] * 10.0**-LOW_DECADES, f[0], LOW_POINTS, endpoint=False)
-    h = None if iso is None else iso.scalar_response(f)
     freqs = np.concatenate([low, f])
-    F = np.concatenate([parts.return_difference_at(low, iso), parts.return_difference(h)])
+    F = np.concatenate([parts.return_difference_at(low, iso), F_grid])
     for _ in range(REFINE_ROUNDS):
         step = np.abs(np.angle(F[1:] / F[:-1]))
         coarse = np.flatnonzero(step > MAX_PHASE_STEP)

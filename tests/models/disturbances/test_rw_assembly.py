@@ -107,3 +107,23 @@ def test_other_bad_mounts():
     with pytest.raises(DisturbanceError, match="SpeedRange"):
         WheelAssembly(speeds=(0, 3000))
     assert WheelAssembly(speeds=SpeedRange(100.0, 200.0)).band_edges()[0] == pytest.approx(100 / 60)
+
+
+def test_assembly_psd_is_the_sum_of_the_wheels_transformed_psds():
+    """`WheelAssembly.psd` (one scalar PSD per harmonic table times constant matrices) against
+    the sum over mounts of ``T S_wheel T^T`` evaluated wheel by wheel (`wheel_psds`), with
+    mixed spin senses and offsets."""
+    mounts = tuple(
+        WheelMount(
+            Rotation.random(random_state=k).as_matrix(),
+            spin_sense=(-1) ** k,
+            offset_m=np.array([0.1 * k, -0.2, 0.3]),
+        )
+        for k in range(3)
+    )
+    a = WheelAssembly(mounts=mounts)
+    f = np.concatenate([F, [0.0]])
+    ref = a.wheel_psds(f).sum(axis=0)
+    np.testing.assert_allclose(a.psd(f), ref, rtol=0, atol=1e-13 * np.abs(ref).max())
+    with pytest.raises(DisturbanceError, match="finite"):
+        a.psd(np.array([1.0, np.nan]))
