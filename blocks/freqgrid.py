@@ -57,6 +57,11 @@ breakpoint (`frequency_grid`); chosen by measurement on the TPF model (see the b
 MAX_STRIDE = 16
 """Coarsest spacing of a graded grid, in multiples of the regular spacing."""
 
+NEAREST_LEVELS = 8
+"""Up to this many distinct floors (damping ratios of the sharp poles, and the breakpoints'),
+the grading's demand is read from the nearest feature of each floor (`_nearest_demand`);
+beyond, from every feature within reach (`_windowed_demand`)."""
+
 
 class GridSizeError(PerformanceError):
     """A grid larger than ``max_points``, refused before any array is allocated.
@@ -388,6 +393,33 @@ def _graded(
     """
     u = np.log(regular)
     cap = MAX_STRIDE * r
+    levels = np.unique(floor)
+    if levels.size <= NEAREST_LEVELS:
+        demand = _nearest_demand(u, floor, centre, levels, grading, cap)
+    else:
+        demand = _windowed_demand(u, floor, centre, grading, cap)
+    stride = 2 ** np.floor(np.log2(np.clip(demand / r, 1, MAX_STRIDE))).astype(int)
+    keep = np.arange(u.size) % stride == 0
+    keep[[0, -1]] = True
+    return keep
+
+
+def _nearest_demand(u, floor, centre, levels, grading, cap) -> np.ndarray:
+    """The demand of `_graded` per group of features with the same floor: within a group the
+    smallest ``max(floor, grading |u - c|)`` is that of the nearest centre (a searchsorted on
+    either side), the same floating-point value as the minimum over the group."""
+    demand = np.full(u.size, cap)
+    for level in levels:
+        c = centre[floor == level]
+        k = np.searchsorted(c, u)
+        left, right = c[np.clip(k - 1, 0, c.size - 1)], c[np.clip(k, 0, c.size - 1)]
+        near = np.minimum(np.abs(u - left), np.abs(u - right))
+        np.minimum(demand, np.maximum(level, grading * near), out=demand)
+    return demand
+
+
+def _windowed_demand(u, floor, centre, grading, cap) -> np.ndarray:
+    """The demand of `_graded` by chunks of points against the features within reach."""
     reach = cap / grading  # a feature farther than this asks for at least the coarsest stride
     demand = np.full(u.size, cap)
     for start in range(0, u.size, 2048):
@@ -395,10 +427,7 @@ def _graded(
         a, b = np.searchsorted(centre, [block[0, 0] - reach, block[-1, 0] + reach])
         local = np.maximum(floor[None, a:b], grading * np.abs(block - centre[None, a:b]))
         demand[start : start + 2048] = np.min(local, axis=1, initial=cap)
-    stride = 2 ** np.floor(np.log2(np.clip(demand / r, 1, MAX_STRIDE))).astype(int)
-    keep = np.arange(u.size) % stride == 0
-    keep[[0, -1]] = True
-    return keep
+    return demand
 
 
 def _limits(

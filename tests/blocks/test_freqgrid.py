@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from _synthetic import SyntheticModalPlant, flexible_loop
 
-from blocks import Diagram, GainBlock, Port, SourceBlock, WhiteSpectrum
+from blocks import Diagram, GainBlock, Port, SourceBlock, WhiteSpectrum, freqgrid
 from blocks.errors import PerformanceError
 from blocks.freqgrid import (
     BREAKPOINT_GAP,
@@ -52,9 +52,13 @@ def test_graded_grid_keeps_the_regular_density_near_every_pole():
             np.testing.assert_allclose(gaps[near], step, rtol=1e-9)
 
 
-def test_graded_points_follow_the_brute_force_demand():
-    """The windowed grading keeps exactly the points of its definition: stride from the smallest
-    demand ``max(floor_k, grading |ln f - ln c_k|)`` over every pole and breakpoint."""
+@pytest.mark.parametrize("nearest", [True, False], ids=["nearest feature", "window"])
+def test_graded_points_follow_the_brute_force_demand(nearest, monkeypatch):
+    """The grading keeps exactly the points of its definition: stride from the smallest demand
+    ``max(floor_k, grading |ln f - ln c_k|)`` over every pole and breakpoint, whether it reads
+    the nearest feature of each floor or every feature within reach (`NEAREST_LEVELS` 0)."""
+    if not nearest:
+        monkeypatch.setattr(freqgrid, "NEAREST_LEVELS", 0)
     d = flexible_loop(n_modes=20, zeta=2e-3)
     fn, zeta = model_poles(d)
     regular, graded = frequency_grid(d, grading=None), frequency_grid(d, grading=0.05)
