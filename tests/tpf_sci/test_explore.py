@@ -9,10 +9,13 @@ import sys
 import numpy as np
 import pytest
 
+from blocks.contributions import input_contributions
 from blocks.errors import PerformanceError
+from blocks.stability import StabilityChecker, classify_poles
+from tpf_sci.analysis.contributions import grouped_shares
 from tpf_sci.design.validity import ValidityError
 from tpf_sci.design.vector import DesignError
-from tpf_sci.model.integrated import OUTPUTS
+from tpf_sci.model.integrated import OUTPUTS, select_variant
 from tpf_sci.model.presets import small_model
 from tpf_sci.model.simulation import build_model, run_simulation
 from tpf_sci.studies.explore import STRUCTURAL_RTOL, Explorer, explore_figure
@@ -160,6 +163,12 @@ def test_widget_callbacks_redraw_with_the_update_numbers(fresh):
     assert "refused" in panel.status.value and fresh.values["isolator_damping"] == 0.4
     panel.output.value = "DBSx14"
     assert "DBSx14" in panel.figure.axes[1].get_ylabel()
+    panel.variant.value = VARIANT
+    panel.on_field("isolator_corner_hz", 0.05)
+    panel.on_field("isolator_damping", 0.01)  # destabilises the attitude loop: said in red
+    assert "flagged: closed loop of CL_ISO_ACS_SN_OC is UNSTABLE" in panel.status.value
+    assert "#b00" in panel.status.value
+    assert np.all(np.isnan(_bar_heights(panel.figure)))
 
 
 def test_without_ipywidgets_the_widget_names_the_extra(fresh, monkeypatch):
@@ -168,3 +177,57 @@ def test_without_ipywidgets_the_widget_names_the_extra(fresh, monkeypatch):
     with pytest.raises(ImportError, match=r"tpf-sci\[explore\]"):
         fresh.widget()
     assert explore_figure(fresh, contributions=False).axes  # the fallback still draws
+
+
+def _eigen_unstable(explorer):
+    """Right-half-plane poles of the variant at the explorer's values from the eigenvalues of
+    each assembled loop (`blocks.stability`), the independent count."""
+    diagram = select_variant(explorer._full(), explorer.variant)
+    count = 0
+    for poles, a_norm in StabilityChecker()._component_poles(diagram):
+        count += classify_poles(poles, a_norm)[0].size
+    return count
+
+
+def test_an_unstable_loop_is_flagged_not_reported(fresh):
+    """A sharp isolator near the ACS bandwidth destabilises the attitude loop: the Nyquist count
+    equals the eigenvalues' (0 nominal, 6 there, also with the modal damping or the truss
+    changed), the RMS is NaN and the flag names the variant; back to a stable value, it goes."""
+    assert fresh.stable and fresh.unstable_poles == 0 == _eigen_unstable(fresh)
+    rms = fresh.update(isolator_corner_hz=0.05, isolator_damping=0.01)
+    assert fresh.unstable_poles == 6 == _eigen_unstable(fresh) and fresh.stable is False
+    assert all(np.isnan(v) for v in rms.values()) and all(
+        np.isnan(fresh.margins[o]) for o in OUTPUTS
+    )
+    assert any("UNSTABLE" in w and VARIANT in w for w in fresh.warnings)
+    fig = explore_figure(fresh, "OPD13", contributions=True)  # drawn, with the reason
+    assert "unstable" in fig.axes[1].texts[0].get_text()
+    for fields in ({"modal_damping": 0.002}, {"truss_modulus_scale": 0.9}):
+        fresh.update(**fields)
+        assert fresh.unstable_poles == _eigen_unstable(fresh) == 6, fields
+    fresh.variant = "CL_ACS_SN_OC"  # no isolator in the loop: stable again
+    assert fresh.unstable_poles == 0 == _eigen_unstable(fresh)
+    assert not any("UNSTABLE" in w for w in fresh.warnings)
+    fresh.variant = VARIANT
+    fresh.update(isolator_corner_hz=0.05, isolator_damping=0.4)  # plausible-range flag only
+    assert fresh.stable and _eigen_unstable(fresh) == 0 and np.isfinite(fresh.rms["OPD12"])
+    assert not any("UNSTABLE" in w for w in fresh.warnings)
+
+
+def test_node_and_axis_shares_equal_the_engine_split(fresh):
+    """The shares of the panel (one output's groups, from the cached core) against the engine's
+    split of the variant over the Cmatrix inputs (`input_contributions`, one composition)."""
+    for fields, variant in (({"isolator_corner_hz": 3.0, "sensor_noise_scale": 4.0}, VARIANT),
+                            ({"oc_bandwidth_hz": 30.0}, "CL_ACS_OC")):  # fmt: skip
+        fresh.variant = variant
+        fresh.update(**fields)
+        split = input_contributions(select_variant(fresh._full(), variant), "cmatrix",
+                                    fresh._grid)  # fmt: skip
+        for output in ("OPD13", "DWTy12"):
+            for by in ("node", "axis"):
+                ours, engine = fresh.contributions(output, by), grouped_shares(split, output, by)
+                assert list(ours) == list(engine)[: len(ours)] and set(ours) == set(engine)
+                for k, v in engine.items():
+                    assert ours[k] == pytest.approx(v, abs=1e-9), (variant, output, by, k)
+    with pytest.raises(DesignError, match="by must be"):
+        fresh.contributions("OPD13", "column")

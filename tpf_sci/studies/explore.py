@@ -249,7 +249,7 @@ class Explorer:
         self._groups: dict[int, tuple[list[tuple[str, str]], np.ndarray]] = {}
         self._unstable: int | None = 0
         self.psd = self._evaluate()
-        self.warnings += self._stability_warnings()
+        self.warnings = self._stability_warnings() + self.warnings
         self.nominal_rms = dict(self.rms)
 
     # ---------------------------------------------------------------------------- state
@@ -263,7 +263,7 @@ class Explorer:
         self._variant = self._checked_variant(name)
         self.warnings = tuple(w for w in self.warnings if not w.startswith(_LOOP))
         self.psd = self._evaluate()
-        self.warnings += self._stability_warnings()
+        self.warnings = self._stability_warnings() + self.warnings
 
     @property
     def _density(self) -> float:
@@ -362,7 +362,7 @@ class Explorer:
         except Exception:
             self.values, self.warnings = previous
             raise
-        self.warnings += self._stability_warnings()
+        self.warnings = self._stability_warnings() + self.warnings
         return self.rms
 
     def _checked(self, values: dict[str, float], changed: Mapping[str, float]) -> dict:
@@ -660,7 +660,8 @@ def _draw_rms(explorer: Explorer, ax: Axes) -> None:
         ax.bar(np.array(idx) + 0.27, values, 0.27, color="tab:gray", label="nominal (thesis)")
     ax.axhline(1.0, color="tab:red", ls="--", label="requirement")
     ax.set_yscale("log")
-    ax.set_ylim(bottom=0.3 * min(now.min(), nominal.min(), 1.0))  # every bar visibly drawn
+    drawn = np.concatenate([now[np.isfinite(now)], nominal, [1.0]])  # NaN: an unstable loop
+    ax.set_ylim(bottom=0.3 * drawn.min())  # every bar visibly drawn
     ax.set_xticks(x, OUTPUTS, rotation=45, fontsize=8)
     ax.set_ylabel("RMS / requirement")
     ax.legend(fontsize=7, ncol=4)
@@ -671,6 +672,12 @@ def _draw_rms(explorer: Explorer, ax: Axes) -> None:
 
 def _draw_cumulative(explorer: Explorer, ax: Axes, output: str, top: int = 5) -> None:
     unit, scale = _unit(output)
+    if not explorer.stable:  # no RMS to accumulate: say why instead
+        ax.text(0.5, 0.5, "closed loop unstable or undecided: no RMS", ha="center",
+                color="tab:red", transform=ax.transAxes)  # fmt: skip
+        ax.set_xlabel("frequency [Hz]")
+        ax.set_ylabel(f"cumulative RMS of {output} [{unit}]")
+        return
     cum = explorer.cumulative_rms(output) * scale
     ax.semilogx(explorer.f_hz, cum, color="tab:blue")
     fn, share = explorer.mode_bands(output)
@@ -685,6 +692,9 @@ def _draw_cumulative(explorer: Explorer, ax: Axes, output: str, top: int = 5) ->
 
 
 def _draw_contributions(explorer: Explorer, ax: Axes, output: str, top: int = 6) -> None:
+    ax.set_xlabel(f"share of {output} variance")
+    if not explorer.stable:
+        return
     labels, values = [], []
     for by in ("node", "axis"):
         shares = [(k, v) for k, v in explorer.contributions(output, by).items() if k != "bypass"]
@@ -695,4 +705,3 @@ def _draw_contributions(explorer: Explorer, ax: Axes, output: str, top: int = 6)
     ax.barh(y, values, color=["tab:green" if v >= 0 else "tab:purple" for v in values])
     ax.set_yticks(y, labels, fontsize=7)
     ax.invert_yaxis()
-    ax.set_xlabel(f"share of {output} variance")
