@@ -1,13 +1,18 @@
-"""CPU time of the design explorer (issue 20): building it, and one `Explorer.update` per field
-kind, against the engine's full analysis of the same design in the same run.
+"""CPU time of the design explorer (issue 20): building it, one `Explorer.update` per field
+kind, the stability check and the node/axis shares of the panel, against the engine on the same
+design in the same run.
 
 For each field, ``--repeat`` updates alternate between two values (so no update is a cache hit);
 the median CPU time is printed with the worst relative difference from the reference:
 `blocks.performance.analyze` of the variant at the explorer's design on its grid (what
 `run_simulation` does after building the model) for block fields, and `run_simulation` with a
 new FE solution (an empty cache, the same Cmatrix) for the structural scale factors (timed
-once). Targets of the issue: <= 0.1 s
-per block-field update, <= 1 s per structural update.
+once). Targets of the issue: <= 0.1 s per block-field update, <= 1 s per structural update.
+The stability check (a Nyquist count, inside every update that moves the isolator, the damping
+or the structure) is timed alone against the eigenvalues of the assembled loop
+(`blocks.stability.StabilityChecker`), at the nominal values and at an unstable isolator. The
+shares by node and axis are timed for a new output (one modal product) and after an isolator
+move (the output's rows kept), against `blocks.contributions.input_contributions`.
 
 The reduced basis of the truss and mirror moduli is read from the cache (``--cache``, default
 ``$TPF_SCI_CACHE`` or ``.tpf_cache``); a cold build of the nominal model's basis took 260 s CPU
@@ -25,12 +30,16 @@ import time
 
 import numpy as np
 
+from blocks.contributions import input_contributions
 from blocks.performance import analyze
+from blocks.stability import StabilityChecker, classify_poles
+from tpf_sci.analysis.contributions import grouped_shares
 from tpf_sci.design.vector import ConstantsVector, DesignVector
 from tpf_sci.model.integrated import OUTPUTS, select_variant
 from tpf_sci.model.presets import small_model
 from tpf_sci.model.simulation import build_model, run_simulation
 from tpf_sci.studies.explore import Explorer
+from tpf_sci.studies.explore_core import unstable_poles
 
 VARIANT = "CL_ISO_ACS_SN_OC"
 #: Two values per field, alternated.
@@ -98,12 +107,60 @@ def main() -> None:
               f"{np.median(walls):7.3f} {r_cpu:13.2f} {r_cpu / np.median(times):6.0f} "
               f"{diff:12.2e}")  # fmt: skip
         ex.reset()
+    stability(ex)
+    shares(ex)
     _, i_cpu, _ = cpu(lambda: ex.figure("OPD13", contributions=False))
     print(f"first figure (imports matplotlib): {i_cpu:.2f} s CPU")
     _, f_cpu, f_wall = cpu(lambda: ex.figure("OPD13", contributions=False))
     _, g_cpu, g_wall = cpu(lambda: ex.figure("OPD13", contributions=True))
     print(f"figure: {f_cpu:.2f} s CPU ({f_wall:.2f} s wall); with node/axis shares "
           f"{g_cpu:.2f} s CPU ({g_wall:.2f} s wall)")  # fmt: skip
+    print(f"load {os.getloadavg()[0]:.2f} at the end")
+
+
+def eigen_unstable(ex: Explorer) -> int:
+    """Right-half-plane poles from the eigenvalues of every assembled loop of the variant."""
+    diagram = select_variant(ex._full(), ex.variant)
+    return sum(classify_poles(p, a)[0].size
+               for p, a in StabilityChecker()._component_poles(diagram))  # fmt: skip
+
+
+def stability(ex: Explorer) -> None:
+    """The Nyquist count alone (parts cached) and the eigenvalues, nominal and unstable."""
+    for fields in ({}, {"isolator_corner_hz": 0.05, "isolator_damping": 0.01}):
+        ex.reset()
+        ex.update(**fields)
+        full = ex._full()
+        parts = ex._core_parts(full, True)
+        iso = full.block("iso")
+        F = parts.transfer(iso.scalar_response(ex.f_hz))[1]
+        count, n_cpu, _ = cpu(lambda p=parts, i=iso, F=F: unstable_poles(p, i, F))
+        eig, e_cpu, _ = cpu(lambda: eigen_unstable(ex))
+        print(f"stability {fields or 'nominal'}: Nyquist {count} unstable pole(s) in "
+              f"{n_cpu:.3f} s CPU; eigenvalues of the loops {eig} in {e_cpu:.2f} s CPU "
+              f"(ratio {e_cpu / n_cpu:.0f}); explorer.stable = {ex.stable}")  # fmt: skip
+    ex.reset()
+
+
+def shares(ex: Explorer) -> None:
+    """The panel's node and axis shares: a new output, then after an isolator move."""
+
+    def both():
+        return ex.contributions("DWTx12", "node"), ex.contributions("DWTx12", "axis")
+
+    _, new_cpu, _ = cpu(both)
+    ex.update(isolator_corner_hz=7.0)
+    _, kept_cpu, _ = cpu(both)
+    ref, r_cpu, _ = cpu(lambda: input_contributions(select_variant(ex._full(), VARIANT),
+                                                    "cmatrix", ex._grid))  # fmt: skip
+    diff = 0.0
+    for by in ("node", "axis"):
+        engine = grouped_shares(ref, "DWTx12", by)
+        diff = max([diff] + [abs(v - engine[k]) for k, v in ex.contributions("DWTx12", by).items()])
+    print(f"node+axis shares of one output: {new_cpu:.3f} s CPU (new output), "
+          f"{kept_cpu:.3f} s CPU (after an isolator move); engine split {r_cpu:.2f} s CPU; "
+          f"max share difference {diff:.1e}")  # fmt: skip
+    ex.reset()
 
 
 if __name__ == "__main__":
