@@ -2,7 +2,8 @@
 kind, the stability check and the node/axis shares of the panel, against the engine on the same
 design in the same run.
 
-For each field, ``--repeat`` updates alternate between two values (so no update is a cache hit);
+For each field, ``--repeat`` updates take distinct values across a range (no update is a cache
+hit: the explorer keeps the last few isolator settings);
 the median CPU time is printed with the worst relative difference from the reference:
 `blocks.performance.analyze` of the variant at the explorer's design on its grid (what
 `run_simulation` does after building the model) for block fields, and `run_simulation` with a
@@ -42,7 +43,7 @@ from tpf_sci.studies.explore import Explorer
 from tpf_sci.studies.explore_core import unstable_poles
 
 VARIANT = "CL_ISO_ACS_SN_OC"
-#: Two values per field, alternated.
+#: The range of each field's updates: ``--repeat`` distinct values across it, in turn.
 VALUES = {
     "isolator_corner_hz": (5.0, 7.0),
     "isolator_damping": (0.3, 0.5),
@@ -92,11 +93,11 @@ def main() -> None:
           f"{s_wall:.2f} s wall")  # fmt: skip
     print(f"{'field':22} {'kind':10} {'median CPU':>10} {'max CPU':>8} {'wall':>7} "
           f"{'reference CPU':>13} {'ratio':>6} {'max rel diff':>12}")  # fmt: skip
-    for field, pair in VALUES.items():
+    for field, (lo, hi) in VALUES.items():
         kind = ex.fields[field].kind
         times, walls = [], []
         for k in range(args.repeat):
-            change = {field: pair[k % 2]}
+            change = {field: lo * (hi / lo) ** (k / max(args.repeat - 1, 1))}
             _, t_c, t_w = cpu(lambda change=change: ex.update(**change))
             times.append(t_c)
             walls.append(t_w)

@@ -19,6 +19,7 @@ from tpf_sci.model.integrated import OUTPUTS, select_variant
 from tpf_sci.model.presets import small_model
 from tpf_sci.model.simulation import build_model, run_simulation
 from tpf_sci.studies.explore import STRUCTURAL_RTOL, Explorer, explore_figure
+from tpf_sci.studies.explore_core import LoopForm
 from tpf_sci.vocabulary import requirement
 
 VARIANT = "CL_ISO_ACS_SN_OC"
@@ -231,3 +232,20 @@ def test_node_and_axis_shares_equal_the_engine_split(fresh):
                     assert ours[k] == pytest.approx(v, abs=1e-9), (variant, output, by, k)
     with pytest.raises(DesignError, match="by must be"):
         fresh.contributions("OPD13", "column")
+
+
+def test_the_isolators_quadratic_form_equals_the_direct_solve(fresh):
+    """`LoopForm` (eigen-decomposed loop, the isolator sweeps) against `CoreParts.transfer`
+    (a 3 x 3 solve per frequency, the first setting on a new structure): the PSD, the return
+    difference and the transfer, at a stable and an unstable isolator."""
+    full = fresh._full()
+    parts = fresh._core_parts(full, True)
+    form = LoopForm.of(parts)
+    for corner, damping in ((3.0, 0.3), (0.05, 0.01)):
+        h = full.block("iso").with_parameters(corner_hz=corner, damping=damping)
+        h = h.scalar_response(fresh.f_hz)
+        W, F = parts.transfer(h)
+        e = form.factors(h)
+        np.testing.assert_allclose(form.output_psd(h, e), parts.output_psd(W), rtol=1e-9)
+        np.testing.assert_allclose(form.return_difference(h), F, rtol=1e-9)
+        np.testing.assert_allclose(form.transfer(h, e), W, rtol=1e-9, atol=1e-12 * np.abs(W).max())

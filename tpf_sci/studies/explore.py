@@ -14,14 +14,18 @@ PSD, every output's auto-PSD is exactly::
 
 * the optical-control bandwidth (which also moves the sensor-noise corner when it is tied to it,
   the thesis's choice) and the sensor-noise level cost a few vector operations;
-* the isolator corner and damping re-evaluate ``S_c`` on a cached cut of the core at the
-  isolator (`blocks.sweep.BlockSweep`, its eigen-decomposed scalar-filter form, per-frequency
-  PSDs);
+* the isolator corner and damping re-close the attitude loop on the cached open-loop responses
+  of the core (`tpf_sci.studies.explore_core`: the plant's rows from one modal product, the
+  ACS, the disturbance PSD; a 3 x 3 solve per frequency);
 * the modal damping and the structural scale factors (truss and mirror modulus) rebuild the
   plant (and the ACS, whose bandwidth follows the first flexible mode): the moduli through the
-  reduced basis of `tpf_sci.studies.trades.fe` (`plant_modes`, no FE solve), then ``S_c`` from one
-  analysis of the core. The cut, which costs about two analyses, is built again only when the
-  isolator moves on the new structure.
+  reduced basis of `tpf_sci.studies.trades.fe` (`plant_modes`, no FE solve), then the core's
+  responses by one modal product on the new grid.
+
+After every update the closed loop's poles in the right half-plane are counted
+(`Explorer.unstable_poles`, a Nyquist count of the loop's return difference, cached with the
+isolator's responses): an unstable variant has no RMS (NaN) and is flagged first in
+`Explorer.warnings`, never reported as a finite number.
 
 Every update is integrated on the grid `tpf_sci.model.simulation.build_model` would choose for the
 same design (`blocks.freqgrid.frequency_grid` of the full diagram, at the model's density). Whether
@@ -48,6 +52,7 @@ import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import partial
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -60,6 +65,7 @@ from tpf_sci.design.vector import ConstantsVector, DesignError, DesignVector
 from tpf_sci.model.integrated import OUTPUTS, components_of
 from tpf_sci.studies.explore_core import (
     CoreParts,
+    LoopForm,
     core_parts,
     group_rows,
     plant_rows,
@@ -216,6 +222,9 @@ class Explorer:
         One-sided auto-PSD of every output on `f_hz` at `values`, SI units squared per Hz.
     nominal_rms : dict of str to float
         RMS of every output at the nominal values, SI.
+    unstable_poles, stable : int or None, bool or None
+        The closed loop's right-half-plane poles at `values` (None: undecided), and whether
+        there are none.
     """
 
     def __init__(
@@ -248,7 +257,11 @@ class Explorer:
         self._core: dict[tuple, tuple[np.ndarray, np.ndarray, int | None]] = {}
         self._groups: dict[int, tuple[list[tuple[str, str]], np.ndarray]] = {}
         self._unstable: int | None = 0
+        self._forms: dict[bool, LoopForm | None] = {}
+        self._moved: dict[bool, bool] = {}
+        self._eager = True
         self.psd = self._evaluate()
+        self._eager = False
         self.warnings = self._stability_warnings() + self.warnings
         self.nominal_rms = dict(self.rms)
 
@@ -452,6 +465,8 @@ class Explorer:
         self._parts.clear()
         self._core.clear()
         self._groups.clear()
+        self._forms.clear()
+        self._moved.clear()
         self._disturbance = None
 
     def _oc_gain(self, full, enabled: frozenset[str]) -> np.ndarray:
@@ -490,12 +505,36 @@ class Explorer:
         parts, iso, key = self._core_state(full, enabled)
         if key not in self._core:
             h = None if iso is None else iso.scalar_response(self.f_hz)
-            W, F = parts.transfer(h)
+            form = self._loop_form(parts, key[0]) if h is not None else None
+            if form is not None:
+                e = form.factors(h)
+                psd, F = form.output_psd(h, e), form.return_difference(h)
+                transfer = partial(form.transfer, h, e)  # evaluated on demand
+            else:
+                W, F = parts.transfer(h)
+                psd, transfer = parts.output_psd(W), partial(np.asarray, W)
             while len(self._core) >= CORE_CACHE:
                 self._core.pop(next(iter(self._core)))
-            self._core[key] = (W, parts.output_psd(W), unstable_poles(parts, iso, F))
+            self._core[key] = (transfer, psd, unstable_poles(parts, iso, F))
         self._unstable = self._core[key][2]
         return self._core[key][1]
+
+    def _loop_form(self, parts: CoreParts, acs: bool) -> LoopForm | None:
+        """The isolator's quadratic form on ``parts`` (`LoopForm`): built at construction and
+        once the isolator moves on a new structure or grid (its first setting there is
+        analysed directly, as a modal-damping or structural update needs no form)."""
+        if parts.K is None:
+            return None
+        if acs not in self._forms:
+            if not (self._eager or self._moved.get(acs)):
+                self._moved[acs] = True
+                return None
+            self._forms[acs] = LoopForm.of(parts)
+        return self._forms[acs]
+
+    def _transfer(self, key: tuple) -> np.ndarray:
+        """``W`` of the cached isolator setting ``key`` (`CoreParts.transfer`)."""
+        return self._core[key][0]()
 
     # ---------------------------------------------------------------------------- views
     def cumulative_rms(self, output: str) -> np.ndarray:
@@ -535,7 +574,7 @@ class Explorer:
         full, enabled = self._full(), components_of(self._variant)
         parts, _, key = self._core_state(full, enabled)
         self._core_psd(full, enabled)
-        W = self._core[key][0]
+        W = self._transfer(key)
         groups, P = self._group_responses(full, parts, o)
         weights = trapezoid_weights(self.f_hz) * self._oc_gain(full, enabled)
         yc = np.conj(np.einsum("fi,fij->fj", parts.Pc[:, o], W))

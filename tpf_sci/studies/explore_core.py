@@ -44,6 +44,7 @@ __all__ = [
     "CHUNK",
     "MAX_PHASE_STEP",
     "CoreParts",
+    "LoopForm",
     "core_parts",
     "group_rows",
     "plant_rows",
@@ -135,6 +136,83 @@ class CoreParts:
         h = np.ones(f_hz.size) if iso is None else iso.scalar_response(f_hz)
         L = h[:, None, None] * (self.acs.response(f_hz) @ (Pt @ self.E))
         return np.linalg.det(np.eye(3)[None] - L)
+
+
+#: Largest condition number of the loop's eigenvector matrices for the `LoopForm`.
+LOOP_FORM_MAX_COND = 1e6
+
+
+@dataclass(frozen=True)
+class LoopForm:
+    """The core's PSD as a quadratic form in the isolator's loop factors (the scalar-filter
+    form of `blocks.sweep`): with ``N = K P_t E = V diag(lambda) V^-1`` (3 x 3) per frequency
+    and ``e_i = h / (1 - h lambda_i)``::
+
+        W = h (D + (E V) diag(e) b),   b = V^-1 K P_t D,   P_c W = h (A + a diag(e) b),
+
+    ``A = P_c D``, ``a = P_c E V``, so each output's PSD is ``|h|^2 (alpha + 2 Re sum_i e_i
+    beta_i + Re sum_ij e_i conj(e_j) gamma_ij)``, coefficients formed once per structure and
+    grid; a new isolator then costs a few products of size ``nf * 15 * 9``.
+
+    Attributes
+    ----------
+    lam : (nf, 3) eigenvalues of ``N``
+    alpha : (nf, 15) ``Re diag(A S A^H)``
+    beta : (nf, 15, 3) ``a_oi (b_i S A_o^H)``
+    gamma : (nf, 15, 6) ``a_oi conj(a_oj) (b_i S b_j^H)`` on the pairs ``i <= j`` (`PAIRS`),
+        off-diagonal pairs doubled
+    EV, b : (nf, 6, 3), (nf, 3, 6) for `transfer`
+    D : (6, 6)
+    """
+
+    lam: np.ndarray
+    alpha: np.ndarray
+    beta: np.ndarray
+    gamma: np.ndarray
+    EV: np.ndarray
+    b: np.ndarray
+    D: np.ndarray
+
+    @classmethod
+    def of(cls, parts: CoreParts) -> LoopForm | None:
+        """The form of ``parts`` (with the ACS), or None when ``V`` is ill-conditioned."""
+        KP = parts.K @ parts.Pt
+        lam, V = np.linalg.eig(KP @ parts.E)
+        if not np.all(np.isfinite(lam)) or np.linalg.cond(V).max() > LOOP_FORM_MAX_COND:
+            return None
+        b = np.linalg.solve(V, KP @ parts.D)
+        A = parts.Pc @ parts.D
+        a = parts.Pc @ (parts.E @ V)
+        bS = b @ parts.S
+        beta = a * np.swapaxes(bS @ np.conj(np.swapaxes(A, 1, 2)), 1, 2)
+        G = bS @ np.conj(np.swapaxes(b, 1, 2))
+        i, j = PAIRS
+        weight = G[:, i, j] * np.where(i == j, 1.0, 2.0)
+        gamma = a[:, :, i] * np.conj(a[:, :, j]) * weight[:, None]
+        return cls(lam, _diag_quad(A, parts.S), beta, gamma, parts.E @ V, b, parts.D)
+
+    def factors(self, h: np.ndarray) -> np.ndarray:
+        """``e`` ``(nf, 3)`` for the isolator's response ``h``."""
+        return h[:, None] / (1.0 - h[:, None] * self.lam)
+
+    def output_psd(self, h: np.ndarray, e: np.ndarray) -> np.ndarray:
+        """``S_c`` ``(nf, 15)``."""
+        i, j = PAIRS
+        cross = np.einsum("foi,fi->fo", self.beta, e).real
+        quad = np.einsum("fop,fp->fo", self.gamma, e[:, i] * np.conj(e[:, j])).real
+        return np.abs(h)[:, None] ** 2 * (self.alpha + 2 * cross + quad)
+
+    def return_difference(self, h: np.ndarray) -> np.ndarray:
+        """``F = det(I - h N) = prod_i (1 - h lambda_i)`` ``(nf,)``."""
+        return np.prod(1.0 - h[:, None] * self.lam, axis=1)
+
+    def transfer(self, h: np.ndarray, e: np.ndarray) -> np.ndarray:
+        """``W`` ``(nf, 6, 6)`` (`CoreParts.transfer`)."""
+        return h[:, None, None] * (self.D[None] + (self.EV * e[:, None, :]) @ self.b)
+
+
+#: Index pairs ``i <= j`` of the three loop factors.
+PAIRS = np.triu_indices(3)
 
 
 def _diag_quad(Y: np.ndarray, S: np.ndarray) -> np.ndarray:

@@ -54,8 +54,8 @@ class ExplorerWidget(widgets.VBox):
     sliders : dict of field name to slider
     variant, output : Dropdown
     contributions : Checkbox
-        Draw the node and axis shares: off by default, as they cost one more composition of
-        the variant per change (seconds on the nominal model, against 0.1 s for an update).
+        Draw the node and axis shares: off by default (one modal product per output shown,
+        then a few small products per change: about 0.1 s on the nominal model).
     status : HTML (last update's CPU time, flags or the refusal)
     figure : matplotlib Figure last drawn
     """
