@@ -178,9 +178,13 @@ class LoopForm:
         """The form of ``parts`` (with the ACS), or None when ``V`` is ill-conditioned."""
         KP = parts.K @ parts.Pt
         lam, V = np.linalg.eig(KP @ parts.E)
-        if not np.all(np.isfinite(lam)) or np.linalg.cond(V).max() > LOOP_FORM_MAX_COND:
+        if not np.all(np.isfinite(lam)):
             return None
-        b = np.linalg.solve(V, KP @ parts.D)
+        V_inv = np.linalg.inv(V)
+        cond = np.abs(V).sum(axis=1).max(axis=1) * np.abs(V_inv).sum(axis=1).max(axis=1)
+        if cond.max() > LOOP_FORM_MAX_COND:  # 1-norm condition numbers
+            return None
+        b = V_inv @ (KP @ parts.D)
         A = parts.Pc @ parts.D
         a = parts.Pc @ (parts.E @ V)
         bS = b @ parts.S
