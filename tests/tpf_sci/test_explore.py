@@ -18,6 +18,7 @@ from tpf_sci.design.vector import DesignError
 from tpf_sci.model.integrated import OUTPUTS, select_variant
 from tpf_sci.model.presets import small_model
 from tpf_sci.model.simulation import build_model, run_simulation
+from tpf_sci.studies import explore_core
 from tpf_sci.studies.explore import STRUCTURAL_RTOL, Explorer, explore_figure
 from tpf_sci.studies.explore_core import LoopForm
 from tpf_sci.vocabulary import requirement
@@ -249,3 +250,16 @@ def test_the_isolators_quadratic_form_equals_the_direct_solve(fresh):
         np.testing.assert_allclose(form.output_psd(h, e), parts.output_psd(W), rtol=1e-9)
         np.testing.assert_allclose(form.return_difference(h), F, rtol=1e-9)
         np.testing.assert_allclose(form.transfer(h, e), W, rtol=1e-9, atol=1e-12 * np.abs(W).max())
+
+
+def test_an_unresolved_stability_count_is_flagged(fresh, monkeypatch):
+    """When the return difference's phase is not resolved (here: no refinement allowed and a
+    tiny step limit) the explorer says the stability is undecided instead of guessing."""
+    monkeypatch.setattr(explore_core, "MAX_PHASE_STEP", 1e-6)
+    monkeypatch.setattr(explore_core, "REFINE_ROUNDS", 0)
+    fresh.update(isolator_corner_hz=4.321)
+    assert fresh.unstable_poles is None and fresh.stable is None
+    assert any("stability undecided" in w for w in fresh.warnings)
+    monkeypatch.undo()
+    fresh.update(isolator_corner_hz=4.3)
+    assert fresh.stable and not any("undecided" in w for w in fresh.warnings)

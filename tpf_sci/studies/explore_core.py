@@ -308,16 +308,18 @@ def unstable_poles(parts: CoreParts, iso, F_grid: np.ndarray) -> int | None:
     low = np.geomspace(f[0] * 10.0**-LOW_DECADES, f[0], LOW_POINTS, endpoint=False)
     freqs = np.concatenate([low, f])
     F = np.concatenate([parts.return_difference_at(low, iso), F_grid])
-    for _ in range(REFINE_ROUNDS):
+    for rounds in range(REFINE_ROUNDS + 1):
+        if not np.all(np.isfinite(F)) or not np.all(F != 0):
+            return None  # a closed-loop pole on the axis (or overflow): no count
         step = np.abs(np.angle(F[1:] / F[:-1]))
         coarse = np.flatnonzero(step > MAX_PHASE_STEP)
         if not coarse.size:
             break
+        if rounds == REFINE_ROUNDS:
+            return None
         mid = np.sqrt(freqs[coarse] * freqs[coarse + 1])
         freqs = np.insert(freqs, coarse + 1, mid)
         F = np.insert(F, coarse + 1, parts.return_difference_at(mid, iso))
-    else:
-        return None
     slope = np.log(np.abs(F[1] / F[0])) / np.log(freqs[1] / freqs[0])
     m = round(-slope)
     if abs(slope + m) > 0.1 or abs(F[-1] - 1) > 0.1:
