@@ -645,7 +645,7 @@ def explore_figure(
     output : str
         The output whose cumulative RMS, modes and contributions are drawn.
     contributions : bool
-        Draw its shares by critical node and axis (one composition of the variant).
+        Draw its shares by critical node and axis (one modal product per output, kept).
     **fields : float
         Passed to `Explorer.update` first (none: the current values).
 
