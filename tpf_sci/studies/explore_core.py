@@ -60,9 +60,20 @@ REFINE_ROUNDS, LOW_DECADES, LOW_POINTS = 12, 3.0, 60
 
 
 def plant_rows(omega: np.ndarray, zeta: np.ndarray, R: np.ndarray, f_hz: np.ndarray) -> np.ndarray:
-    """``sum_k R[:, k] g_k(f)``, complex ``(nf, n_rows)``, with the modal terms ``g_k`` of
-    natural frequencies ``omega`` (rad/s) and damping ratios ``zeta`` (`models.structure.modal.
-    modal_transfer`'s formula), a chunk of `CHUNK` frequencies at a time."""
+    """``sum_k R[:, k] g_k(f)`` with the modal terms ``g_k = 1 / (w_k^2 - w^2 + 2 i zeta_k w_k
+    w)`` (`models.structure.modal.modal_transfer`'s formula), a chunk of `CHUNK` frequencies at
+    a time (two real GEMMs per chunk).
+
+    Parameters
+    ----------
+    omega, zeta : (n_modes,) natural frequencies (rad/s) and damping ratios
+    R : (n_rows, n_modes) real residues (output row times input row of each mode)
+    f_hz : (nf,) frequencies, Hz
+
+    Returns
+    -------
+    complex ndarray (nf, n_rows), in the units of ``R`` per (rad/s)^2
+    """
     out = np.empty((f_hz.size, R.shape[0]), dtype=complex)
     wk2 = (omega**2)[:, None]
     c = (-2 * zeta * omega)[:, None]
@@ -298,10 +309,23 @@ def group_rows(
 
 
 def unstable_poles(parts: CoreParts, iso, F_grid: np.ndarray) -> int | None:
-    """Closed-loop poles of the core in the open right half-plane (module notes), or None when
-    the Nyquist count cannot be resolved (the phase unresolved after `REFINE_ROUNDS`
-    bisections, or no clear pole order at 0). ``iso`` None: the isolator bypassed;
-    ``F_grid``: the return difference on the grid (`CoreParts.transfer`)."""
+    """Closed-loop poles of the core in the open right half-plane (module notes).
+
+    Parameters
+    ----------
+    parts : CoreParts
+    iso : ChannelFilter or None
+        The isolator block (None: bypassed).
+    F_grid : (nf,) complex
+        The return difference on ``parts.f_hz`` (`CoreParts.transfer`, `LoopForm`).
+
+    Returns
+    -------
+    int or None
+        The count (0 without the ACS), or None when it cannot be resolved: the return
+        difference vanishes or overflows, its phase stays unresolved after `REFINE_ROUNDS`
+        bisections, or its pole order at 0 or its limit 1 is not clear at the grid's ends.
+    """
     if parts.K is None:
         return 0
     f = parts.f_hz
