@@ -154,30 +154,49 @@ def _fields(model, basis_low: float | None) -> dict[str, ExploreField]:
         ("oc_bandwidth_hz", "optical control [Hz]", d.oc_bandwidth_hz),
     ):
         r = RANGES[name]
-        out[name] = ExploreField(name, BLOCK, label, value, r.plausible, r.meaningful, True,
-                                 r.source)  # fmt: skip
+        out[name] = ExploreField(
+            name, BLOCK, label, value, r.plausible, r.meaningful, True, r.source
+        )
     noise = ("sensor_noise_opd", "sensor_noise_dwt", "sensor_noise_dbs")
     ranges = [_relative(n, getattr(c, n)) for n in noise if getattr(c, n) > 0]
     plaus = (max(r[0][0] for r in ranges), min(r[0][1] for r in ranges))
     mean = (0.0, min(r[1][1] for r in ranges))  # zero switches the noise off
     out["sensor_noise_scale"] = ExploreField(
-        "sensor_noise_scale", BLOCK, "sensor noise [x nominal]", 1.0, plaus, mean, True,
+        "sensor_noise_scale",
+        BLOCK,
+        "sensor noise [x nominal]",
+        1.0,
+        plaus,
+        mean,
+        True,
         RANGES["sensor_noise_opd"].source,
-    )  # fmt: skip
+    )
     r = RANGES["modal_damping"]
-    out["modal_damping"] = ExploreField("modal_damping", DAMPING, "modal damping",
-                                        c.modal_damping, r.plausible, r.meaningful, True,
-                                        r.source)  # fmt: skip
+    out["modal_damping"] = ExploreField(
+        "modal_damping",
+        DAMPING,
+        "modal damping",
+        c.modal_damping,
+        r.plausible,
+        r.meaningful,
+        True,
+        r.source,
+    )
     if basis_low is not None:
         for field in STRUCTURAL_FIELDS:
             plaus, mean = _relative(field, getattr(d, field))
             lo, hi = max(plaus[0], basis_low), min(plaus[1], STRUCTURAL_MAX_SCALE)
             out[f"{field}_scale"] = ExploreField(
-                f"{field}_scale", STRUCTURAL, f"{field.replace('_', ' ')} [x nominal]", 1.0,
-                (lo, hi), (lo, hi), False,
+                f"{field}_scale",
+                STRUCTURAL,
+                f"{field.replace('_', ' ')} [x nominal]",
+                1.0,
+                (lo, hi),
+                (lo, hi),
+                False,
                 f"reduced basis (nominal modes to {1 / math.sqrt(basis_low):.3g} f_max) within "
                 f"{RANGES[field].source}",
-            )  # fmt: skip
+            )
     return out
 
 
@@ -315,11 +334,15 @@ class Explorer:
 
     def _stability_warnings(self) -> tuple[str, ...]:
         if self._unstable is None:
-            return (f"{_LOOP} {self._variant}: stability undecided (the phase of the loop's "
-                    "return difference is not resolved); the RMS may be meaningless",)  # fmt: skip
+            return (
+                f"{_LOOP} {self._variant}: stability undecided (the phase of the loop's "
+                "return difference is not resolved); the RMS may be meaningless",
+            )
         if self._unstable:
-            return (f"{_LOOP} {self._variant} is UNSTABLE: {self._unstable} closed-loop "
-                    "pole(s) in the right half-plane; the RMS is undefined (NaN)",)  # fmt: skip
+            return (
+                f"{_LOOP} {self._variant} is UNSTABLE: {self._unstable} closed-loop "
+                "pole(s) in the right half-plane; the RMS is undefined (NaN)",
+            )
         return ()
 
     @property
@@ -340,9 +363,12 @@ class Explorer:
                 design_changes[field] = getattr(d, field) * v[f"{field}_scale"]
         s = v["sensor_noise_scale"]
         constants = dataclasses.replace(
-            c, modal_damping=v["modal_damping"], sensor_noise_opd=s * c.sensor_noise_opd,
-            sensor_noise_dwt=s * c.sensor_noise_dwt, sensor_noise_dbs=s * c.sensor_noise_dbs,
-        )  # fmt: skip
+            c,
+            modal_damping=v["modal_damping"],
+            sensor_noise_opd=s * c.sensor_noise_opd,
+            sensor_noise_dwt=s * c.sensor_noise_dwt,
+            sensor_noise_dbs=s * c.sensor_noise_dbs,
+        )
         return dataclasses.replace(d, **design_changes), constants
 
     # ---------------------------------------------------------------------------- update
@@ -389,12 +415,15 @@ class Explorer:
                 raise ValidityError(f"{name} must be a number, got {value!r}")
             lo, hi = f.meaningful
             if not lo <= value <= hi:
-                raise ValidityError(f"{name} = {value:g} is outside [{lo:g}, {hi:g}] "
-                                    f"({f.source}); nothing computed")  # fmt: skip
+                raise ValidityError(
+                    f"{name} = {value:g} is outside [{lo:g}, {hi:g}] ({f.source}); nothing computed"
+                )
             lo, hi = f.plausible
             if not lo <= value <= hi:
-                warnings.append(f"{name} = {value:g} is outside the plausible range "
-                                f"[{lo:g}, {hi:g}] ({f.source})")  # fmt: skip
+                warnings.append(
+                    f"{name} = {value:g} is outside the plausible range "
+                    f"[{lo:g}, {hi:g}] ({f.source})"
+                )
         saved = self.values
         self.values = dict(values)
         try:
@@ -405,8 +434,10 @@ class Explorer:
         return dict(values)
 
     def _structure_key(self, values: Mapping[str, float]) -> tuple[float, ...]:
-        return (values["modal_damping"],
-                *(values.get(f"{f}_scale", 1.0) for f in STRUCTURAL_FIELDS))  # fmt: skip
+        return (
+            values["modal_damping"],
+            *(values.get(f"{f}_scale", 1.0) for f in STRUCTURAL_FIELDS),
+        )
 
     def _rebuilt_structure(self, key: tuple[float, ...]) -> _Structure:
         zeta, *scales = key
@@ -430,8 +461,11 @@ class Explorer:
         full = self.model.full.copy()
         full.replace(s.plant)
         full.replace(s.acs)
-        full.replace(full.block("iso").with_parameters(corner_hz=v["isolator_corner_hz"],
-                                                       damping=v["isolator_damping"]))  # fmt: skip
+        full.replace(
+            full.block("iso").with_parameters(
+                corner_hz=v["isolator_corner_hz"], damping=v["isolator_damping"]
+            )
+        )
         full.replace(full.block("oc").with_parameters(bandwidth_hz=v["oc_bandwidth_hz"]))
         sn = {"level": v["sensor_noise_scale"]}
         if self.model.options.integrated.sensor_noise_corner_hz is None:
@@ -580,8 +614,11 @@ class Explorer:
         yc = np.conj(np.einsum("fi,fij->fj", parts.Pc[:, o], W))
         cross = np.einsum("fgi,fij,fjk,fk->fg", P, W, parts.S, yc, optimize=True).real
         total = trapezoid_weights(self.f_hz) @ self.psd[:, o]
-        shares = {name: float(v) for (kind, name), v in zip(groups, weights @ cross / total,
-                                                            strict=True) if kind == by}  # fmt: skip
+        shares = {
+            name: float(v)
+            for (kind, name), v in zip(groups, weights @ cross / total, strict=True)
+            if kind == by
+        }
         shares["bypass"] = (
             float(weights @ self._noise_psd(full.block("sn"))[:, o] / total)
             if "sn" in enabled
@@ -677,8 +714,9 @@ def draw_explorer(explorer: Explorer, fig: Figure, output: str, contributions: b
     if contributions:
         axes["contributions"] = fig.add_subplot(grid[1, 2])
         _draw_contributions(explorer, axes["contributions"], output)
-    changed = [f"{k} = {v:.4g}" for k, v in explorer.values.items()
-               if v != explorer.fields[k].nominal]  # fmt: skip
+    changed = [
+        f"{k} = {v:.4g}" for k, v in explorer.values.items() if v != explorer.fields[k].nominal
+    ]
     fig.suptitle(f"{explorer.variant}: " + (", ".join(changed) if changed else "nominal"))
     return axes
 
@@ -694,8 +732,9 @@ def _draw_rms(explorer: Explorer, ax: Axes) -> None:
     thesis = TABLE_7_4.get(explorer.variant)
     if thesis is not None:
         idx = [OUTPUTS.index(o) for o in TABLE_7_4_OUTPUTS]
-        values = [t / _unit(o)[1] / req[i] for t, o, i in zip(thesis, TABLE_7_4_OUTPUTS, idx,
-                                                               strict=True)]  # fmt: skip
+        values = [
+            t / _unit(o)[1] / req[i] for t, o, i in zip(thesis, TABLE_7_4_OUTPUTS, idx, strict=True)
+        ]
         ax.bar(np.array(idx) + 0.27, values, 0.27, color="tab:gray", label="nominal (thesis)")
     ax.axhline(1.0, color="tab:red", ls="--", label="requirement")
     ax.set_yscale("log")
@@ -705,15 +744,22 @@ def _draw_rms(explorer: Explorer, ax: Axes) -> None:
     ax.set_ylabel("RMS / requirement")
     ax.legend(fontsize=7, ncol=4)
     if explorer.warnings:
-        ax.set_title("flagged: " + "; ".join(explorer.warnings), fontsize=7, color="tab:red",
-                     wrap=True)  # fmt: skip
+        ax.set_title(
+            "flagged: " + "; ".join(explorer.warnings), fontsize=7, color="tab:red", wrap=True
+        )
 
 
 def _draw_cumulative(explorer: Explorer, ax: Axes, output: str, top: int = 5) -> None:
     unit, scale = _unit(output)
     if not explorer.stable:  # no RMS to accumulate: say why instead
-        ax.text(0.5, 0.5, "closed loop unstable or undecided: no RMS", ha="center",
-                color="tab:red", transform=ax.transAxes)  # fmt: skip
+        ax.text(
+            0.5,
+            0.5,
+            "closed loop unstable or undecided: no RMS",
+            ha="center",
+            color="tab:red",
+            transform=ax.transAxes,
+        )
         ax.set_xlabel("frequency [Hz]")
         ax.set_ylabel(f"cumulative RMS of {output} [{unit}]")
         return
@@ -722,8 +768,14 @@ def _draw_cumulative(explorer: Explorer, ax: Axes, output: str, top: int = 5) ->
     fn, share = explorer.mode_bands(output)
     for rank, k in enumerate(np.argsort(-share)[:top]):  # staggered: close modes stay legible
         ax.axvline(fn[k], color="tab:orange", lw=0.8, alpha=0.7)
-        ax.annotate(f"mode at {fn[k]:.3g} Hz: {share[k]:.0%}", (fn[k], cum[-1] * (1 - 0.16 * rank)),
-                    fontsize=7, va="top", ha="right", color="tab:orange")  # fmt: skip
+        ax.annotate(
+            f"mode at {fn[k]:.3g} Hz: {share[k]:.0%}",
+            (fn[k], cum[-1] * (1 - 0.16 * rank)),
+            fontsize=7,
+            va="top",
+            ha="right",
+            color="tab:orange",
+        )
     ax.axhline(requirement(explorer.model.constants, output) * scale, color="tab:red", ls="--")
     ax.set_xlabel("frequency [Hz]")
     ax.set_ylabel(f"cumulative RMS of {output} [{unit}]")

@@ -279,10 +279,19 @@ def core_parts(full: Diagram, f_hz: np.ndarray, disturbance: np.ndarray, acs: bo
     M = np.asarray(total.matrix, float)
     acs_block = full.block("acs")
     return CoreParts(
-        f_hz, omega, zeta, B, Ct, P[:, : Cc.shape[0]], P[:, Cc.shape[0] :],
-        acs_block.response(f_hz) if acs else None, M[:, :6], M[:, 6:], disturbance,
+        f_hz,
+        omega,
+        zeta,
+        B,
+        Ct,
+        P[:, : Cc.shape[0]],
+        P[:, Cc.shape[0] :],
+        acs_block.response(f_hz) if acs else None,
+        M[:, :6],
+        M[:, 6:],
+        disturbance,
         acs_block if acs else None,
-    )  # fmt: skip
+    )
 
 
 def group_rows(
