@@ -221,12 +221,13 @@ def test_an_unstable_loop_is_flagged_not_reported(fresh):
 def test_node_and_axis_shares_equal_the_engine_split(fresh):
     """The shares of the panel (one output's groups, from the cached core) against the engine's
     split of the variant over the Cmatrix inputs (`input_contributions`, one composition)."""
-    for fields, variant in (({"isolator_corner_hz": 3.0, "sensor_noise_scale": 4.0}, VARIANT),
-                            ({"oc_bandwidth_hz": 30.0}, "CL_ACS_OC")):  # fmt: skip
+    for fields, variant in (
+        ({"isolator_corner_hz": 3.0, "sensor_noise_scale": 4.0}, VARIANT),
+        ({"oc_bandwidth_hz": 30.0}, "CL_ACS_OC"),
+    ):
         fresh.variant = variant
         fresh.update(**fields)
-        split = input_contributions(select_variant(fresh._full(), variant), "cmatrix",
-                                    fresh._grid)  # fmt: skip
+        split = input_contributions(select_variant(fresh._full(), variant), "cmatrix", fresh._grid)
         for output in ("OPD13", "DWTy12"):
             for by in ("node", "axis"):
                 ours, engine = fresh.contributions(output, by), grouped_shares(split, output, by)
