@@ -18,6 +18,7 @@ from blocks.ports import Port, PortError
 from blocks.spectra import (
     FunctionSpectrum,
     LineSpectrum,
+    PowerBand,
     Spectrum,
     SpectrumError,
     TabulatedSpectrum,
@@ -38,6 +39,7 @@ __all__ = [
     "LineSpectrum",
     "Port",
     "PortError",
+    "PowerBand",
     "SourceBlock",
     "Spectrum",
     "SpectrumError",
@@ -48,6 +50,7 @@ __all__ = [
 ]
 
 # ----- frequency-domain performance engine ----------------------------------------------------
+from blocks.closed_form import ClosedFormResult, closed_form_analysis
 from blocks.errors import PerformanceError
 from blocks.freqgrid import FrequencyGrid, GridSizeError, frequency_grid
 from blocks.frequency import TransferFunctionData, frequency_response
@@ -56,6 +59,7 @@ from blocks.performance import PerformanceResult, UnstableError, analyze
 from blocks.sensitivity import GradientResult, finite_difference_gradient, rms_gradient
 
 __all__ += [
+    "ClosedFormResult",
     "FrequencyGrid",
     "GradientResult",
     "GridSizeError",
@@ -65,6 +69,7 @@ __all__ += [
     "TransferFunctionData",
     "UnstableError",
     "analyze",
+    "closed_form_analysis",
     "finite_difference_gradient",
     "frequency_grid",
     "frequency_response",

@@ -10,18 +10,22 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
 __all__ = [
     "FunctionSpectrum",
     "LineSpectrum",
+    "PowerBand",
     "Spectrum",
     "SpectrumError",
     "TabulatedSpectrum",
     "WhiteSpectrum",
     "check_frequencies",
     "check_psd_matrices",
+    "clipped_bands",
+    "power_band_psd",
 ]
 
 
@@ -41,6 +45,70 @@ def check_frequencies(f_hz: np.ndarray, what: str = "frequencies") -> np.ndarray
     return f
 
 
+@dataclass(frozen=True)
+class PowerBand:
+    """One band of a piecewise power-law PSD: ``S(f) = f^power level`` on ``[lo_hz, hi_hz]``.
+
+    A spectrum that is exactly a sum of such bands (white noise: ``power = 0``; a reaction
+    wheel's broadband PSD: ``K f^4`` on each harmonic's band) can be integrated through modal
+    dynamics in closed form (`blocks.closed_form`).
+
+    Attributes
+    ----------
+    lo_hz, hi_hz : float
+        Band, Hz, ``0 <= lo_hz < hi_hz`` (``hi_hz`` may be ``inf``).
+    power : int
+        Exponent, >= 0.
+    level : (size, size) complex
+        Hermitian positive semidefinite level, signal units^2 / Hz^(power + 1).
+    """
+
+    lo_hz: float
+    hi_hz: float
+    power: int
+    level: np.ndarray
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.lo_hz < self.hi_hz:
+            raise SpectrumError(
+                f"PowerBand: band must satisfy 0 <= lo_hz < hi_hz, got {self.lo_hz}, {self.hi_hz}"
+            )
+        if not isinstance(self.power, int | np.integer) or self.power < 0:
+            raise SpectrumError(f"PowerBand: power must be an integer >= 0, got {self.power!r}")
+        L = np.asarray(self.level, dtype=complex)
+        if L.ndim != 2:
+            raise SpectrumError(f"PowerBand: level must be a square matrix, got shape {L.shape}")
+        L = check_psd_matrices(L, L.shape[0], "PowerBand level")
+        L.flags.writeable = False
+        object.__setattr__(self, "level", L)
+        object.__setattr__(self, "power", int(self.power))
+
+    def scaled(self, factor: float) -> PowerBand:
+        """The band with its level multiplied by ``factor``."""
+        return PowerBand(self.lo_hz, self.hi_hz, self.power, factor * self.level)
+
+
+def clipped_bands(bands: Sequence[PowerBand], lo_hz: float, hi_hz: float) -> list[PowerBand]:
+    """The parts of ``bands`` inside ``[lo_hz, hi_hz]`` (empty parts dropped)."""
+    out = []
+    for b in bands:
+        lo, hi = max(b.lo_hz, lo_hz), min(b.hi_hz, hi_hz)
+        if lo < hi:
+            out.append(PowerBand(lo, hi, b.power, b.level))
+    return out
+
+
+def power_band_psd(bands: Sequence[PowerBand], f_hz: np.ndarray, size: int) -> np.ndarray:
+    """The PSD ``(n_f, size, size)`` of a sum of bands at ``f_hz`` (inside each band's closed
+    interval; a spectrum's own value exactly at an edge may differ, on a set of measure zero)."""
+    f = np.asarray(f_hz, dtype=float)
+    S = np.zeros((f.size, size, size), dtype=complex)
+    for b in bands:
+        inside = (f >= b.lo_hz) & (f <= b.hi_hz)
+        S[inside] += (f[inside] ** b.power)[:, None, None] * b.level
+    return S
+
+
 class Spectrum(ABC):
     """One-sided PSD matrix of a vector signal, per Hz.
 
@@ -52,11 +120,15 @@ class Spectrum(ABC):
         Frequencies (Hz) where the PSD is discontinuous or has a kink; grids include them.
     band : tuple of float
         ``(f_lo, f_hi)`` in Hz outside which the PSD is zero (``(0, inf)`` if unbounded).
+    power_bands : tuple of PowerBand or None
+        The density as an exact sum of power-law bands when it is one (white, ``K f^4`` per
+        band), else None; used by the closed-form analysis (`blocks.closed_form`).
     """
 
     size: int
     breakpoints: tuple[float, ...] = ()
     band: tuple[float, float] = (0.0, np.inf)
+    power_bands: tuple[PowerBand, ...] | None = None
     #: Discrete lines: frequencies (n_lines,) in Hz and powers (n_lines, size, size), signal
     #: units^2 (not per Hz); none for a pure density. See `LineSpectrum`.
     line_frequencies_hz: np.ndarray = np.zeros(0)
@@ -94,7 +166,10 @@ class Spectrum(ABC):
         """The spectrum multiplied by ``factor`` (>= 0)."""
         if not factor >= 0:
             raise SpectrumError(f"scale factor must be >= 0, got {factor}")
-        return FunctionSpectrum(lambda f: factor * self(f), self.size, self.breakpoints, self.band)
+        bands = None if self.power_bands is None else [b.scaled(factor) for b in self.power_bands]
+        return FunctionSpectrum(
+            lambda f: factor * self(f), self.size, self.breakpoints, self.band, bands
+        )
 
 
 def check_psd_matrices(S: np.ndarray, size: int, what: str) -> np.ndarray:
@@ -169,6 +244,7 @@ class WhiteSpectrum(Spectrum):
             raise SpectrumError(f"WhiteSpectrum: band must satisfy 0 <= lo < hi, got {band}")
         self.band = (float(lo), float(hi))
         self.breakpoints = tuple(b for b in self.band if 0 < b < np.inf)
+        self.power_bands = (PowerBand(self.band[0], self.band[1], 0, self.matrix),)
 
     def _evaluate(self, f: np.ndarray) -> np.ndarray:
         inside = (f >= self.band[0]) & (f <= self.band[1])
@@ -226,6 +302,9 @@ class FunctionSpectrum(Spectrum):
         Number of channels.
     breakpoints, band :
         As in `Spectrum`.
+    power_bands : sequence of PowerBand, optional
+        The same density as an exact sum of power-law bands (``func`` evaluates it; the
+        closed-form analysis integrates the bands), each ``size x size``.
     """
 
     def __init__(
@@ -234,11 +313,21 @@ class FunctionSpectrum(Spectrum):
         size: int,
         breakpoints: Sequence[float] = (),
         band: tuple[float, float] = (0.0, np.inf),
+        power_bands: Sequence[PowerBand] | None = None,
     ) -> None:
         self.func = func
         self.size = int(size)
         self.breakpoints = tuple(sorted(set(float(b) for b in breakpoints)))
         self.band = (float(band[0]), float(band[1]))
+        if power_bands is not None:
+            power_bands = tuple(power_bands)
+            bad = [b for b in power_bands if b.level.shape != (self.size, self.size)]
+            if bad:
+                raise SpectrumError(
+                    f"FunctionSpectrum: power band levels must be {self.size}x{self.size}, got "
+                    f"{bad[0].level.shape}"
+                )
+        self.power_bands = power_bands
 
     def _evaluate(self, f: np.ndarray) -> np.ndarray:
         S = np.asarray(self.func(f), dtype=complex)
@@ -281,6 +370,7 @@ class LineSpectrum(Spectrum):
         self.line_frequencies_hz = f
         self.line_powers = check_psd_matrices(P, self.size, "line powers")
         self.band = (float(f.min()), float(f.max()))
+        self.power_bands = ()  # no density
 
     def _evaluate(self, f: np.ndarray) -> np.ndarray:
         return np.zeros((f.size, self.size, self.size), dtype=complex)

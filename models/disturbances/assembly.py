@@ -14,7 +14,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from models.disturbances.broadband import SpeedRange, band_edges, wheel_psd
+from blocks.spectra import PowerBand
+from models.disturbances.broadband import SpeedRange, band_edges, wheel_bands, wheel_psd
 from models.disturbances.errors import DisturbanceError
 from models.disturbances.wheel import WheelModel, ithaco_e_wheel
 
@@ -179,6 +180,17 @@ class WheelAssembly:
         DOF order (Fx, Fy, Fz, Tx, Ty, Tz); convention ``S_ij = E[U_i U_j^*]`` (see `broadband`).
         """
         return self.wheel_psds(f_hz).sum(axis=0)
+
+    def power_bands(self) -> tuple[PowerBand, ...]:
+        """`psd` as an exact sum of ``K f^4`` bands (`blocks.spectra.PowerBand`), body frame:
+        each wheel's bands rotated (``T_w L T_w^T``), bands with equal edges summed."""
+        merged: dict[tuple[float, float], np.ndarray] = {}
+        for m in self.mounts:
+            T = m.transform
+            for b in wheel_bands(self.wheel, self.speeds, m.spin_sense):
+                key = (b.lo_hz, b.hi_hz)
+                merged[key] = merged.get(key, 0) + T @ b.level @ T.T
+        return tuple(PowerBand(lo, hi, 4, L) for (lo, hi), L in sorted(merged.items()))
 
     def band_edges(self) -> np.ndarray:
         """Frequencies (Hz) where the PSD is discontinuous; put them on integration grids."""

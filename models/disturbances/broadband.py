@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from blocks.spectra import PowerBand
 from models.disturbances.errors import DisturbanceError
 from models.disturbances.wheel import HarmonicTable, WheelModel
 
@@ -31,7 +32,9 @@ __all__ = [
     "SpeedRange",
     "band_edges",
     "harmonic_mean_square",
+    "table_bands",
     "table_psd",
+    "wheel_bands",
     "wheel_psd",
 ]
 
@@ -91,13 +94,19 @@ def table_psd(table: HarmonicTable, f_hz: np.ndarray, speeds: SpeedRange) -> np.
         PSD, N^2/Hz or (N*m)^2/Hz, shape of ``f_hz``.
     """
     f = _frequencies(f_hz)
-    h = table.h_array[:, None]
-    C = table.c_array[:, None]
-    lo = h * speeds.lo_rpm / 60.0
-    hi = h * speeds.hi_rpm / 60.0
+    lo, hi, level = (x[:, None] for x in table_bands(table, speeds))
     inside = 0.5 * (np.sign(f - lo) - np.sign(f - hi))
-    level = 60.0**5 * C**2 / (2.0 * h**5 * speeds.width_rpm)
     return np.sum(level * inside * f**4, axis=0)
+
+
+def table_bands(
+    table: HarmonicTable, speeds: SpeedRange
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each harmonic's band ``h R_lo / 60``, ``h R_hi / 60`` (Hz) and level ``K`` of its PSD
+    ``K f^4`` (N^2/Hz^5 or (N*m)^2/Hz^5), three ``(n_harmonics,)`` arrays."""
+    h, C = table.h_array, table.c_array
+    level = 60.0**5 * C**2 / (2.0 * h**5 * speeds.width_rpm)
+    return h * speeds.lo_rpm / 60.0, h * speeds.hi_rpm / 60.0, level
 
 
 def wheel_psd(
@@ -133,6 +142,25 @@ def wheel_psd(
         S[:, j, i] = -1j * s * p
     S[:, 2, 2] = table_psd(wheel.axial_force, f, speeds)
     return S
+
+
+def wheel_bands(wheel: WheelModel, speeds: SpeedRange, spin_sense: int = 1) -> list[PowerBand]:
+    """`wheel_psd` as a sum of ``f^4`` bands (`blocks.spectra.PowerBand`), one per harmonic of
+    each table, 6x6 levels in the wheel frame (the same quadrature pairs)."""
+    s = _spin(spin_sense)
+    radial = np.array([[1.0, 1j * s], [-1j * s, 1.0]])
+    out = []
+    for table, rows in (
+        (wheel.radial_force, [0, 1]),
+        (wheel.radial_torque, [3, 4]),
+        (wheel.axial_force, [2]),
+    ):
+        block = radial if len(rows) == 2 else np.ones((1, 1))
+        for lo, hi, level in zip(*table_bands(table, speeds), strict=True):
+            L = np.zeros((6, 6), dtype=complex)
+            L[np.ix_(rows, rows)] = level * block
+            out.append(PowerBand(float(lo), float(hi), 4, L))
+    return out
 
 
 def band_edges(wheel: WheelModel, speeds: SpeedRange) -> np.ndarray:

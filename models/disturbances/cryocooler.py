@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from blocks import FunctionSpectrum, LineSpectrum, Port, SourceBlock, Spectrum
+from blocks import FunctionSpectrum, LineSpectrum, Port, PowerBand, SourceBlock, Spectrum
 from models.disturbances.errors import DisturbanceError
 from models.dof import LOAD_LABELS, LOAD_UNITS
 
@@ -87,7 +87,12 @@ class Cryocooler:
             inside = (f[:, None] >= lo[None]) & (f[:, None] <= hi[None])
             return np.tensordot(inside.astype(float), density, axes=(1, 0)).astype(complex)
 
-        return FunctionSpectrum(psd, 6, [*lo, *hi], (float(lo.min()), float(hi.max())))
+        bands = [
+            PowerBand(float(a), float(b), 0, d) for a, b, d in zip(lo, hi, density, strict=True)
+        ]
+        return FunctionSpectrum(
+            psd, 6, [*lo, *hi], (float(lo.min()), float(hi.max())), power_bands=bands
+        )
 
 
 def cryocooler_source(name: str, cryocooler: Cryocooler, port: str = "loads") -> SourceBlock:

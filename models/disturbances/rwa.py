@@ -84,13 +84,15 @@ class RWASource(SourceBlock):
 
 
 def rwa_spectrum(assembly: WheelAssembly) -> FunctionSpectrum:
-    """Exact broadband body-frame PSD of ``assembly`` as a `blocks.FunctionSpectrum`."""
+    """Exact broadband body-frame PSD of ``assembly`` as a `blocks.FunctionSpectrum`, with its
+    ``K f^4`` bands (`WheelAssembly.power_bands`) for the closed-form analysis."""
     edges = assembly.band_edges()
     return FunctionSpectrum(
         assembly.psd,
         6,
         breakpoints=[float(e) for e in edges if e > 0.0],
         band=(float(edges[0]), float(edges[-1])),
+        power_bands=assembly.power_bands(),
     )
 
 

@@ -19,6 +19,7 @@ from blocks import Diagram, FunctionSpectrum, SourceBlock
 from blocks.freqgrid import FrequencyGrid, frequency_grid
 from blocks.performance import LEAN, Detail, PerformanceResult, analyze_variants
 from blocks.shaping import SOURCE_PSDS, with_shaping_spectrum
+from blocks.spectra import clipped_bands
 from blocks.stability import DirectoryPoleStore, StabilityChecker
 from models.control import AttitudeController
 from models.disturbances.assembly import WheelAssembly
@@ -298,9 +299,11 @@ def band_limited(source: SourceBlock, f_max_hz: float) -> SourceBlock:
 
     lo, hi = spectrum.band
     breaks = [b for b in spectrum.breakpoints if b < f_max_hz] + [f_max_hz]
+    bands = spectrum.power_bands
+    bands = None if bands is None else clipped_bands(bands, 0.0, f_max_hz)
     return SourceBlock(
         source.name, source.outputs[0],
-        FunctionSpectrum(limited, spectrum.size, breaks, (lo, min(hi, f_max_hz))),
+        FunctionSpectrum(limited, spectrum.size, breaks, (lo, min(hi, f_max_hz)), bands),
         (lambda: source.shaping) if source.has_statespace else None,
         shaping_spectrum=source.shaping_spectrum,
     )  # fmt: skip

@@ -4,13 +4,14 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from blocks.spectra import power_band_psd
 from models.disturbances.assembly import (
     WheelAssembly,
     WheelMount,
     orthogonal_mounts,
     pyramid_mounts,
 )
-from models.disturbances.broadband import SpeedRange, table_psd, wheel_psd
+from models.disturbances.broadband import SpeedRange, harmonic_mean_square, table_psd, wheel_psd
 from models.disturbances.errors import DisturbanceError
 from models.disturbances.wheel import ithaco_e_wheel
 
@@ -107,3 +108,34 @@ def test_other_bad_mounts():
     with pytest.raises(DisturbanceError, match="SpeedRange"):
         WheelAssembly(speeds=(0, 3000))
     assert WheelAssembly(speeds=SpeedRange(100.0, 200.0)).band_edges()[0] == pytest.approx(100 / 60)
+
+
+@pytest.mark.parametrize(
+    "assembly",
+    [
+        WheelAssembly(),
+        WheelAssembly(mounts=pyramid_mounts(4, 40.0), speeds=SpeedRange(300.0, 2500.0)),
+    ],
+)
+def test_power_bands_reproduce_the_psd(assembly):
+    """The f^4 bands (one per distinct harmonic band, wheels merged) are the PSD, away from the
+    band edges (where the PSD takes the mean of its one-sided limits), and integrate to the
+    harmonics' mean squares."""
+    bands = assembly.power_bands()
+    edges = assembly.band_edges()
+    w = assembly.wheel
+    harmonics = np.unique(
+        np.r_[w.radial_force.h_array, w.axial_force.h_array, w.radial_torque.h_array]
+    )
+    assert all(b.power == 4 for b in bands) and len(bands) == harmonics.size
+    f = np.geomspace(0.05, 1.1 * edges[-1], 4001)
+    f = f[np.min(np.abs(f[:, None] / edges[None, edges > 0] - 1), axis=1) > 1e-9]
+    S = assembly.psd(f)
+    np.testing.assert_allclose(power_band_psd(bands, f, 6), S, rtol=0, atol=1e-14 * np.abs(S).max())
+    total = sum(b.level * (b.hi_hz**5 - b.lo_hz**5) / 5 for b in bands)  # int K f^4 df
+    per_wheel = sum(
+        axes * harmonic_mean_square(c, assembly.speeds)
+        for table, axes in ((w.radial_force, 2), (w.axial_force, 1), (w.radial_torque, 2))
+        for c in table.c_array
+    )  # a rotation keeps the trace of the force and torque blocks (no offsets)
+    np.testing.assert_allclose(np.trace(total), assembly.n_wheels * per_wheel, rtol=1e-12)
