@@ -110,7 +110,8 @@ def test_a_mode_leaving_the_band_is_an_edge_crossing(model, basis):
         model.variant("OL"), points_per_bandwidth=4.0, f_min=0.05, f_max=CONSTANTS.f_max_hz * 1.0001
     )
     study = modulus_study(model, basis, np.linspace(0.835, 0.85, 16), grid)
-    np.testing.assert_allclose(np.nansum(study.mode_share, axis=1), 1.0, rtol=1e-12)
+    shares = np.nansum(study.mode_share, axis=1) + study.rigid_share  # exact DOCS shares
+    np.testing.assert_allclose(shares, 1.0, rtol=1e-12)
     assert np.all(study.mode_hz[:, 0] == study.first_hz)
     (crossing,) = edge_crossings(study, model.full.block("rwa").spectrum.breakpoints, window=1)
     assert crossing.edge_hz == CONSTANTS.f_max_hz and 19.99 < crossing.mode_hz < 20.0
@@ -118,6 +119,23 @@ def test_a_mode_leaving_the_band_is_an_edge_crossing(model, basis):
     y = study.rms["rwa"]["fine"][:, 1]
     steps = y[1:] / y[:-1] - 1  # the trend rises; the crossing step is the only fall
     assert crossing.rms_change < 0 and np.sum(steps < 0) == 1
+
+
+def test_exact_rms_is_the_limit_of_the_grids(model, basis):
+    """The closed-form RMS of the study (no grid) against the engine on the fine, half and
+    coarse grids of the same band: the grid error falls at least 4x per halving of the spacing
+    (trapezoid, second order), to below 1e-3 on the fine grid (measured 1.2e-4 off nominal:
+    the grid is graded for the nominal modes, which move; 2.4e-6 at the nominal point)."""
+    grid = frequency_grid(
+        model.variant("OL"), points_per_bandwidth=4.0, f_min=0.05, f_max=CONSTANTS.f_max_hz * 1.0001
+    )
+    study = modulus_study(model, basis, [0.9, 1.1], grid)
+    alone = modulus_study(model, basis, [0.9, 1.1], band=study.band_hz)
+    assert study.band_hz == (grid.f_hz[0], grid.f_hz[-1]) and alone.grid_sizes == {}
+    for dist, curves in study.rms.items():
+        np.testing.assert_array_equal(alone.rms[dist]["exact"], curves["exact"])
+        err = {k: np.max(np.abs(curves[k] / curves["exact"] - 1)) for k in curves}
+        assert err["fine"] < 1e-3 and 4 * err["fine"] < err["half"] < err["coarse"], (dist, err)
 
 
 def _synthetic(y, mode_hz, share):

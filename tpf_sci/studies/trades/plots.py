@@ -57,24 +57,30 @@ def plot_isoperformance(
 def plot_modulus_study(
     scales, rms: dict, first_hz=None, output: int = 1, label: str = "OPD13", crossings=()
 ):
-    """OPD versus truss-modulus scale on the three grids (Figs. 8-1, 8-2), and the converged
-    RWA curve alone with the band-edge ``crossings`` (`edge_crossings`) marked."""
+    """OPD versus truss-modulus scale, exact and on the grids present (Figs. 8-1, 8-2), and the
+    exact (else fine-grid) RWA curve alone with the band-edge ``crossings`` (`edge_crossings`)
+    marked."""
     fig, axes = plt.subplots(1, 3, figsize=(16, 4))
+    styles = (
+        ("coarse", ":", "coarse grid"),
+        ("half", "--", "half grid"),
+        ("fine", "-", "fine grid"),
+        ("exact", "-", "exact (closed form)"),
+    )
     for ax, dist in zip(axes[:2], ("rwa", "white"), strict=True):
-        for key, style in (("coarse", ":"), ("half", "--"), ("fine", "-")):
-            ax.plot(
-                scales,
-                rms[dist][key][:, output] * (1e9 if dist == "rwa" else 1),
-                style,
-                label=f"{key} grid",
-            )
+        for key, style, name in styles:
+            if key in rms[dist]:
+                scale = 1e9 if dist == "rwa" else 1
+                ax.plot(scales, rms[dist][key][:, output] * scale, style, label=name)
         ax.set_xlabel("truss modulus / nominal")
         ax.set_ylabel(f"{label} RMS [{'nm' if dist == 'rwa' else 'm per unit white'}]")
         ax.set_title("RWA disturbance" if dist == "rwa" else "white noise")
         ax.grid(True, alpha=0.3)
         ax.legend()
     ax = axes[2]
-    ax.plot(scales, rms["rwa"]["fine"][:, output] * 1e9, "-", label="fine grid")
+    key = "exact" if "exact" in rms["rwa"] else "fine"
+    names = {k: name for k, _, name in styles}
+    ax.plot(scales, rms["rwa"][key][:, output] * 1e9, "-", label=names[key])
     for c in crossings:
         ax.axvline(c.scale, color="C3", alpha=0.5, lw=0.8)
         ax.annotate(
@@ -87,7 +93,9 @@ def plot_modulus_study(
         )
     ax.set_xlabel("truss modulus / nominal")
     ax.set_ylabel(f"{label} RMS [nm]")
-    ax.set_title("RWA, converged grid; lines: modes crossing band edges")
+    ax.set_title(
+        f"RWA, {'exact' if key == 'exact' else 'converged grid'}; lines: modes crossing band edges"
+    )
     ax.grid(True, alpha=0.3)
     fig.tight_layout()
     return fig
