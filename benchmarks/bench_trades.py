@@ -6,7 +6,8 @@
    re-solves (one timed, extrapolated).
 
 3. With ``--modulus N``: the chapter-8 study itself (N points over 0.8-1.2, reduced basis, RWA
-   and white noise, fine/half/coarse grids) and its swing summary.
+   and white noise, exact closed-form RMS and the fine/half/coarse grids, or with ``--ppb 0``
+   the exact RMS alone) and its swing summary.
 
 Usage: ``python benchmarks/bench_trades.py [--small] [--sample N] [--modulus N [--out CSV]]``;
 ``--small`` uses the reduced-size model of the tests (n_bays 8, mesh_res 1, f_max 20 Hz).
@@ -21,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from blocks.atomic import write_atomic
 from tpf_sci.design.vector import ConstantsVector, DesignVector
 from tpf_sci.model.presets import small_model
 from tpf_sci.model.simulation import build_model, run_simulation
@@ -37,7 +39,9 @@ def main() -> None:
     ap.add_argument("--modulus", type=int, default=0, help="run the modulus study, N points")
     ap.add_argument("--sweep-only", action="store_true", help="only the isolator sweep timing")
     ap.add_argument("--out", default=None, help="CSV file for the modulus study")
-    ap.add_argument("--ppb", type=float, default=4.0, help="fine-grid points per bandwidth")
+    ap.add_argument(
+        "--ppb", type=float, default=4.0, help="fine-grid points per bandwidth (0: exact only)"
+    )
     args = ap.parse_args()
     if args.small:
         d, c = small_model()
@@ -117,21 +121,28 @@ def modulus(model, n: int, ppb: float, out: str | None) -> None:
         f"basis modes to {basis.complete_to_hz:.1f} Hz, sensitivities + basis "
         f"({basis.basis.size} vectors): {time.perf_counter() - t:.0f} s"
     )
-    grid = frequency_grid(
-        model.variant("OL"),
-        points_per_bandwidth=ppb,
-        f_min=0.05,
-        f_max=model.constants.f_max_hz * 1.0001,
+    grid = None  # ppb 0: the exact (closed-form) RMS alone
+    if ppb > 0:
+        grid = frequency_grid(
+            model.variant("OL"),
+            points_per_bandwidth=ppb,
+            f_min=0.05,
+            f_max=model.constants.f_max_hz * 1.0001,
+        )
+    t, cpu = time.perf_counter(), time.process_time()
+    band = (0.05, model.constants.f_max_hz * 1.0001)  # the grid's ends, with or without it
+    study = modulus_study(model, basis, np.linspace(0.8, 1.2, n), grid, band=band)
+    print(
+        f"{n} points: {time.perf_counter() - t:.0f} s wall, {time.process_time() - cpu:.0f} s "
+        f"CPU (load {os.getloadavg()[0]:.1f}), grids {study.grid_sizes}, exact band "
+        f"{study.band_hz[0]}-{study.band_hz[1]:.4f} Hz"
     )
-    t = time.perf_counter()
-    study = modulus_study(model, basis, np.linspace(0.8, 1.2, n), grid)
-    print(f"{n} points: {time.perf_counter() - t:.0f} s, grids {study.grid_sizes}")
     if out:
         save_study(study, out)
-    y = study.rms["rwa"]["fine"][:, 1]
+    y = study.rms["rwa"]["exact"][:, 1]
     typical = np.median(np.abs(y[20:] / y[:-20] - 1))
     print(
-        f"OPD13 rwa fine: crossings of band edges by modes with >= 1% of the variance (RMS "
+        f"OPD13 rwa exact: crossings of band edges by modes with >= 1% of the variance (RMS "
         f"change over +-10 steps; median change over 20 steps anywhere {typical:.2%}):"
     )
     crossings = edge_crossings(study, model.full.block("rwa").spectrum.breakpoints)
@@ -147,10 +158,8 @@ def modulus(model, n: int, ppb: float, out: str | None) -> None:
             f"{c.share:.1%}, RMS change {c.rms_change:+.2%}"
         )
     for (dist, key), v in swing_summary(study).items():
-        print(
-            f"OPD13 {dist:5} {key:6}: swing {v['swing']:.3%}, extrema {v['extrema']}, "
-            f"vs fine {v['vs_fine']:.3%}"
-        )
+        vs = ", ".join(f"{k.replace('_', ' ')} {x:.3%}" for k, x in v.items() if k.startswith("vs"))
+        print(f"OPD13 {dist:5} {key:6}: swing {v['swing']:.3%}, extrema {v['extrema']}, {vs}")
 
 
 def save_study(study, path: str) -> None:
@@ -161,16 +170,12 @@ def save_study(study, path: str) -> None:
         for key, rms in grids.items():
             for k, name in enumerate(study.outputs):
                 cols[f"{name}_{dist}_{key}_nm"] = 1e9 * rms[:, k]
-    tmp = Path(path).with_suffix(".tmp")
-    np.savetxt(
-        tmp,
-        np.column_stack(list(cols.values())),
-        delimiter=",",
-        fmt="%.10g",
-        header=",".join(cols),
-        comments="",
-    )
-    os.replace(tmp, path)
+    table = np.column_stack(list(cols.values()))
+    write_atomic(
+        path,
+        lambda fh: np.savetxt(fh, table, delimiter=",", fmt="%.10g", header=",".join(cols),
+                              comments=""),
+    )  # fmt: skip
     print(f"wrote {path}")
 
 

@@ -103,7 +103,9 @@ class ModalPoles:
         wd = w * np.sqrt(1.0 - z**2)
         poles = np.stack([wd + 1j * z * w, -wd + 1j * z * w], axis=1) / (2 * np.pi)
         res = np.stack([-1.0 / (4 * np.pi * wd), 1.0 / (4 * np.pi * wd)], axis=1)
-        cross = np.einsum("ksnt,nt->ksn", 1.0 / (poles[:, :, None, None] - np.conj(poles)), res)
+        # conj(g_n)(x) = A / ((x - conj(z_n+)) (x - conj(z_n-))): its two residues summed
+        x = poles[:, :, None]
+        cross = _A / ((x - np.conj(poles[:, 0])) * (x - np.conj(poles[:, 1])))
         return cls(omega, zeta, rigid, poles, res, cross)
 
     @property
@@ -203,9 +205,9 @@ class ModalPoles:
             raise PerformanceError(f"C {C.shape} and B {B.shape} do not fit {self.n_modes} modes")
         flex, rig = ~self.rigid, self.rigid
         P = np.einsum("ik,ka->kia", C[:, flex], B[flex])  # (n_flex, n_out, n_in)
-        F = (self.cross.reshape(-1, P.shape[0]) @ P.reshape(P.shape[0], -1)).reshape(
-            *self.cross.shape[:2], *P.shape[1:]
-        )  # (n_flex, 2, n_out, n_in)
+        E, P2 = self.cross.reshape(-1, P.shape[0]), P.reshape(P.shape[0], -1)
+        F = (E.real @ P2 + 1j * (E.imag @ P2)).reshape(*self.cross.shape[:2], *P.shape[1:])
+        # (n_flex, 2, n_out, n_in), two real products
         x_flex, x_rig = C[:, flex] @ B[flex], C[:, rig] @ B[rig]  # (n_out, n_in)
         var = np.zeros(C.shape[0])
         for f_lo, f_hi, power, S0 in bands:
@@ -224,12 +226,40 @@ class ModalPoles:
         self, C: np.ndarray, B: np.ndarray, bands: Sequence[tuple[float, float, int, np.ndarray]]
     ) -> np.ndarray:
         """Per-mode contributions ``Re sum_n C_ik C_in G_kn J_kn``, ``(n_out, n)`` (the DOCS
-        definition: they sum over k to `variance`), same arguments; O(n^2) per band."""
+        definition: they sum over k to `variance`), same arguments.
+
+        Notes
+        -----
+        A band enters the flexible pairs only through the diagonal scaling ``w_ks``, so
+        ``sum_b G_b o a_b = sum_s cross_s o (V_s B^T)`` with ``V_s = sum_b diag(w_bs) B S_b``:
+        two ``n x n`` products for all the bands together, then O(n n_in^2) per band.
+        """
         C, B = np.asarray(C, float), np.asarray(B, float)
-        GJ = np.zeros((self.n_modes, self.n_modes), dtype=complex)
+        F, R = ~self.rigid, self.rigid
+        CF, BF, CR, BR = C[:, F], B[F], C[:, R], B[R]
+        x_flex, x_rig = CF @ BF, CR @ BR  # (n_out, n_in)
+        m = B.shape[1]
+        V = np.zeros((2, BF.shape[0], m), dtype=complex)
+        S_const, S_rr = np.zeros((m, m), complex), np.zeros((m, m), complex)
+        rf_rigid = np.zeros((m, C.shape[0]), complex)  # sum_b S_b Y_b^T
+        rf_flex = np.zeros((BF.shape[0], C.shape[0]), complex)  # sum_b conj(rf_b) B S_b x_rig^T
         for f_lo, f_hi, power, S0 in bands:
-            GJ += (B @ np.asarray(S0, complex) @ B.T) * self.integrals(f_lo, f_hi, power)
-        return (C * (C @ GJ.T)).real
+            _check_band(f_lo, f_hi, power)
+            S0 = np.asarray(S0, complex)
+            w, const = self._flex_terms(f_lo, f_hi, power)
+            BS = BF @ S0
+            V += w.T[:, :, None] * BS[None]
+            rr, rf = self._rigid_terms(f_lo, f_hi, power)
+            S_const += const * S0
+            S_rr += rr * S0
+            rf_rigid += S0 @ ((CF * rf) @ BF).T
+            rf_flex += np.conj(rf)[:, None] * (BS @ x_rig.T)
+        X = sum(self.cross[:, s, :] * (V[s] @ BF.T) for s in (0, 1))  # sum_b G_b o a_b
+        out = np.zeros(C.shape)
+        out[:, F] = CF * ((X.real + X.real.T) @ CF.T).T
+        out[:, F] += CF * ((BF @ S_const @ x_flex.T).real + rf_flex.real).T
+        out[:, R] = CR * ((BR @ S_rr @ x_rig.T).real + (BR @ rf_rigid).real).T
+        return out
 
 
 def band_integrals(

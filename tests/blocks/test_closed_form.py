@@ -145,7 +145,12 @@ def test_fast_variance_equals_the_full_matrix_sum(modes):
         for lo, hi, p, S in bands
     )
     np.testing.assert_allclose(fast, full, rtol=1e-12)
-    np.testing.assert_allclose(poles.mode_variance(C, B, bands).sum(axis=1), fast, rtol=1e-12)
+    per_mode = sum(
+        (C * (C @ ((B @ S @ B.T) * poles.integrals(lo, hi, p)).T)).real for lo, hi, p, S in bands
+    )  # the DOCS definition from the full J
+    modes = poles.mode_variance(C, B, bands)
+    np.testing.assert_allclose(modes, per_mode, rtol=1e-10, atol=1e-12 * np.abs(per_mode).max())
+    np.testing.assert_allclose(modes.sum(axis=1), fast, rtol=1e-12)
     lo, hi, p, S = bands[0]
     one = modal_band_variance(TWO_PI * f, zeta, C, B, S, lo, hi, p)
     np.testing.assert_allclose(one, poles.variance(C, B, bands[:1]), rtol=1e-14)
