@@ -32,6 +32,7 @@ def test_readme_trades_example_runs():
     assert namespace["grad"].d_rms.shape == (15, 2)
     nominal = namespace["model"].solution.modes.frequencies_hz
     assert namespace["softer"].frequencies_hz[6] < nominal[6]
+    assert namespace["study"].rms["rwa"]["exact"].shape == (2, 3)
 
 
 def test_readme_sources_example_runs():
