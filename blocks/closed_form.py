@@ -19,6 +19,7 @@ form of its natural frequencies and damping, and the engine's composed response 
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -100,10 +101,7 @@ def closed_form_analysis(
     if not groups:
         raise PerformanceError(f"{diagram.name}: no stochastic input; RMS needs one")
     plant = _modal_block(diagram)
-    poles = ModalPoles.of(
-        2 * np.pi * np.asarray(plant.natural_frequencies_hz, float),
-        np.asarray(plant.damping_ratios, float),
-    )
+    poles = _poles(plant)
     outs, names = output_signals(diagram, outputs)
     fc = f_lo + (f_hi - f_lo) * _CHECK_AT
     g, C_modes, B_modes = modal_terms(plant, fc)
@@ -161,6 +159,22 @@ def _modal_block(diagram: Diagram) -> Block:
                 "form takes a modal block and static gains only"
             )
     return modal[0]
+
+
+#: The poles of recent modal blocks (a block's variants and inputs share them).
+_POLES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _poles(plant: Block) -> ModalPoles:
+    """`ModalPoles` of the block's modes, reused while the block lives and its modes agree."""
+    omega = 2 * np.pi * np.asarray(plant.natural_frequencies_hz, float)
+    zeta = np.asarray(plant.damping_ratios, float)
+    known = _POLES.get(plant)
+    if known is None or not (
+        np.array_equal(known.omega, omega) and np.array_equal(known.zeta, zeta)
+    ):
+        known = _POLES[plant] = ModalPoles.of(omega, zeta)
+    return known
 
 
 def _output_map(diagram: Diagram, plant: Block, f: np.ndarray, outs) -> np.ndarray:

@@ -31,6 +31,7 @@ and input pair (`ModalPoles.variance`), or O(n_modes^2) for the full matrix ``J`
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -108,6 +109,20 @@ class ModalPoles:
         cross = _A / ((x - np.conj(poles[:, 0])) * (x - np.conj(poles[:, 1])))
         return cls(omega, zeta, rigid, poles, res, cross)
 
+    @functools.cached_property
+    def _weights(self) -> list[np.ndarray]:
+        """``r_ks z_ks^p`` for p = 0 to `MAX_POWER` (repeated products: no complex pow)."""
+        out = [self.residues.astype(complex)]
+        for _ in range(MAX_POWER):
+            out.append(out[-1] * self.poles)
+        return out
+
+    @functools.cached_property
+    def _cross_parts(self) -> tuple[np.ndarray, np.ndarray]:
+        """Real and imaginary parts of ``cross`` as contiguous ``(2 n_flex, n_flex)`` arrays."""
+        E = self.cross.reshape(-1, self.cross.shape[2])
+        return np.ascontiguousarray(E.real), np.ascontiguousarray(E.imag)
+
     @property
     def n_modes(self) -> int:
         """Number of modes, rigid and flexible."""
@@ -128,7 +143,7 @@ class ModalPoles:
         z = self.poles
         L = np.log(f_hi - z) - np.log(f_lo - z)
         const = (f_hi - f_lo) / (2 * np.pi) ** 4 if power == 4 else 0.0
-        return self.residues * z**power * L, const
+        return self._weights[power] * L, const
 
     def _rigid_terms(self, f_lo: float, f_hi: float, power: int) -> tuple[complex, np.ndarray]:
         """``J`` between two rigid modes (scalar) and ``J_rn / A`` for each flexible n."""
@@ -198,15 +213,16 @@ class ModalPoles:
         Notes
         -----
         With ``P_ika = C_ik B_ka`` and ``F_s = cross_s P`` (computed once), a band costs
-        O(n n_out n_in^2): ``sum_kn C_ik C_in G_kn a_kn = sum_ks w_ks P_ika (F_s S0^T)_kia``.
+        O(n n_out n_in^2): ``sum_kn C_ik C_in G_kn a_kn = sum_ksc w_ks (P S0)_kic F_ksic``.
         """
         C, B = np.asarray(C, float), np.asarray(B, float)
         if C.shape[1] != self.n_modes or B.shape[0] != self.n_modes:
             raise PerformanceError(f"C {C.shape} and B {B.shape} do not fit {self.n_modes} modes")
         flex, rig = ~self.rigid, self.rigid
         P = np.einsum("ik,ka->kia", C[:, flex], B[flex])  # (n_flex, n_out, n_in)
-        E, P2 = self.cross.reshape(-1, P.shape[0]), P.reshape(P.shape[0], -1)
-        F = (E.real @ P2 + 1j * (E.imag @ P2)).reshape(*self.cross.shape[:2], *P.shape[1:])
+        E_re, E_im = self._cross_parts
+        P2 = P.reshape(P.shape[0], -1)
+        F = (E_re @ P2 + 1j * (E_im @ P2)).reshape(*self.cross.shape[:2], *P.shape[1:])
         # (n_flex, 2, n_out, n_in), two real products
         x_flex, x_rig = C[:, flex] @ B[flex], C[:, rig] @ B[rig]  # (n_out, n_in)
         var = np.zeros(C.shape[0])
@@ -214,7 +230,8 @@ class ModalPoles:
             _check_band(f_lo, f_hi, power)
             S0 = np.asarray(S0, complex)
             w, const = self._flex_terms(f_lo, f_hi, power)
-            a_sum = np.einsum("ks,kia,ksia->i", w, P, F @ S0.T)
+            PS = (P.reshape(-1, P.shape[2]) @ S0).reshape(P.shape)  # sum_a P_kia S0_ac
+            a_sum = np.einsum("ks,kic,ksic->i", w, PS, F)
             rr, rf = self._rigid_terms(f_lo, f_hi, power)
             quad = np.einsum("ia,ac,ic->i", x_flex, S0, x_flex) * const
             quad += np.einsum("ia,ac,ic->i", x_rig, S0, x_rig) * rr
