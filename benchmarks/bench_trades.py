@@ -128,6 +128,7 @@ def modulus(model, n: int, ppb: float, out: str | None) -> None:
             points_per_bandwidth=ppb,
             f_min=0.05,
             f_max=model.constants.f_max_hz * 1.0001,
+            grading=None,  # regular: a grid graded for the nominal modes misses moved ones
         )
     t, cpu = time.perf_counter(), time.process_time()
     band = (0.05, model.constants.f_max_hz * 1.0001)  # the grid's ends, with or without it
