@@ -27,6 +27,7 @@ __all__ = [
     "modal_damping",
     "modal_response",
     "modal_transfer",
+    "modal_transfer_derivative",
     "mode_rows",
 ]
 
@@ -100,6 +101,25 @@ def modal_transfer(
     np.multiply(a, scale, out=g.real)
     np.multiply(b, scale, out=g.imag)
     return g if modes_first else np.ascontiguousarray(g.T)
+
+
+def modal_transfer_derivative(
+    g: np.ndarray,
+    omega: np.ndarray,
+    zeta: np.ndarray,
+    f_hz: np.ndarray,
+    d_eigenvalue: np.ndarray | float = 0.0,
+    d_omega: np.ndarray | float = 0.0,
+    d_zeta: np.ndarray | float = 0.0,
+) -> np.ndarray:
+    """First-order change of `modal_transfer` ``g`` (``(n_f, n_modes)``, given) for changes of
+    the eigenvalues ``w_k^2`` (rad^2/s^2), the frequencies in the damping term ``w_k`` (rad/s)
+    and the damping ratios: ``dg = -g^2 (d lambda + 2 i w (zeta d omega + omega d zeta))``
+    (``d_eigenvalue = 2 w_k d_omega`` when both follow one change; each argument broadcasts
+    over the modes)."""
+    w = 2 * np.pi * np.asarray(f_hz, dtype=float)[:, None]
+    d_stiffness = d_eigenvalue + 2j * w * (np.asarray(zeta) * d_omega + np.asarray(omega) * d_zeta)
+    return -(g**2) * d_stiffness
 
 
 def modal_response(

@@ -32,7 +32,13 @@ from blocks.ports import Port
 from blocks.spectra import check_frequencies
 from models.dof import LOAD_LABELS, LOAD_UNITS, MOTION_LABELS, MOTION_UNITS
 from models.structure.eigen import Modes
-from models.structure.modal import expand_points, modal_damping, modal_transfer, mode_rows
+from models.structure.modal import (
+    expand_points,
+    modal_damping,
+    modal_transfer,
+    modal_transfer_derivative,
+    mode_rows,
+)
 
 __all__ = ["ModalPlant"]
 
@@ -162,5 +168,5 @@ class ModalPlant(Block):
             return super().response_derivative(f_hz, parameter)
         f = check_frequencies(f_hz)
         g = modal_transfer(self.omega, self.zeta, f)
-        dg = -2j * self.omega[None, :] * (2 * np.pi * f)[:, None] * g**2
+        dg = modal_transfer_derivative(g, self.omega, self.zeta, f, d_zeta=1.0)
         return np.einsum("ok,fk,ik->foi", self.phi_out, dg, self.phi_in, optimize=True)

@@ -32,7 +32,7 @@ from blocks import Block, BlockError
 from blocks.performance import analyze
 from blocks.sensitivity import rms_gradient
 from blocks.spectra import check_frequencies
-from models.structure.modal import modal_transfer
+from models.structure.modal import modal_transfer, modal_transfer_derivative
 from tpf_sci.model.integrated import select_variant
 from tpf_sci.vocabulary import OUTPUTS
 
@@ -168,8 +168,10 @@ class TunedModalPlant(Block):
         C0, B0 = self.C0, self.B0
         g = self._g(f)
         gF = g[:, F]
-        w = 2 * np.pi * f[:, None]
-        dg = -(gF**2) * (1.0 + 1j * self.zeta[F] * w / self.omega[F]) * dlam
+        # zeta fixed, w_k = sqrt(lambda_k): d omega = d lambda / (2 omega)
+        dg = modal_transfer_derivative(
+            gF, self.omega[F], self.zeta[F], f, dlam, dlam / (2 * self.omega[F])
+        )
         CV, VB = self.C_modes[:, F], self.B_modes[F]
         dH = (
             np.einsum("ik,fk,kj->fij", C0 @ dV, gF, VB, optimize=True)
