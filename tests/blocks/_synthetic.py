@@ -16,7 +16,7 @@ from blocks import Block, BlockError, Diagram, GainBlock, Port, SumBlock
 from blocks.spectra import check_frequencies
 from models.control import AttitudeController
 from models.filters import Isolator, OpticalControl, sensor_noise
-from models.structure.modal import modal_transfer
+from models.structure.modal import modal_transfer, modal_transfer_derivative
 
 TWO_PI = 2 * np.pi
 FORCE = Port("u", ("Fx", "Fy", "Fz", "Tx", "Ty", "Tz"), ("N",) * 3 + ("N*m",) * 3)
@@ -68,8 +68,7 @@ class SyntheticModalPlant(Block):
             raise BlockError(f"{self.name}: no parameter {parameter!r}")
         f = check_frequencies(f_hz)
         g, C, B = self.modal_terms(f)
-        wk, w = TWO_PI * self.freqs, TWO_PI * f[:, None]
-        dg = -(g**2) * 2j * wk * w
+        dg = modal_transfer_derivative(g, TWO_PI * self.freqs, self.damping_ratios, f, d_zeta=1.0)
         return np.einsum("im,fm,mj->fij", C, dg, B)
 
     @property
