@@ -14,10 +14,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from blocks.spectra import PowerBand
 from models.disturbances.broadband import (
     SpeedRange,
     band_edges,
     table_psd,
+    wheel_bands,
     wheel_psd,
     wheel_psd_terms,
 )
@@ -196,6 +198,17 @@ class WheelAssembly:
         for key, table in tables.items():  # the wheels are identical: one scalar PSD per table
             S += table_psd(table, f, self.speeds)[:, None, None] * patterns[key]
         return S
+
+    def power_bands(self) -> tuple[PowerBand, ...]:
+        """`psd` as an exact sum of ``K f^4`` bands (`blocks.spectra.PowerBand`), body frame:
+        each wheel's bands rotated (``T_w L T_w^T``), bands with equal edges summed."""
+        merged: dict[tuple[float, float], np.ndarray] = {}
+        for m in self.mounts:
+            T = m.transform
+            for b in wheel_bands(self.wheel, self.speeds, m.spin_sense):
+                key = (b.lo_hz, b.hi_hz)
+                merged[key] = merged.get(key, 0) + T @ b.level @ T.T
+        return tuple(PowerBand(lo, hi, 4, L) for (lo, hi), L in sorted(merged.items()))
 
     def band_edges(self) -> np.ndarray:
         """Frequencies (Hz) where the PSD is discontinuous; put them on integration grids."""
