@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import scipy.linalg as sla
@@ -67,10 +68,7 @@ class ReducedBasis:
         self.dk = [np.asarray(a, float) for a in dk]
         self.dm = [np.asarray(a, float) for a in dm]
         self.n_rigid = int(n_rigid)
-        # M(p) = I for every p (M0-orthonormal basis, mass independent of the parameters)
-        self._standard = all(not np.any(a) for a in self.dm) and np.allclose(
-            self.m0, np.eye(self.m0.shape[0]), atol=1e-12
-        )
+        self._standard = _standard_form(self.k0, self.m0, self.dk, self.dm)
 
     @classmethod
     def from_modes(
@@ -132,13 +130,45 @@ class ReducedBasis:
 
     def solve(self, dp: Sequence[float], lambda_max: float | None = None) -> ReducedModes:
         """Modes at ``p0 + dp`` (eigenvalues up to ``lambda_max`` if given, rad^2/s^2)."""
-        k, m = self.matrices(dp)
-        # the full divide-and-conquer solve, then the subset: measured on the nominal TPF basis
-        # (n = 680, 569 modes kept at 0.9x, one thread, CPU) evd 96 ms, evr full 149 ms, evr
-        # with a value subset 599 ms, evx with a value subset 562 ms
-        if self._standard:
-            lam, q = sla.eigh(k, driver="evd")
+        lam, q = self._eigen(dp, lambda_max)
+        if self._standard is not None:
+            q = sla.solve_triangular(self._standard.L, q, lower=True, trans="T")
+        return ReducedModes(lam, q, self.n_rigid)
+
+    def eigen_shapes(
+        self, dp: Sequence[float], lambda_max: float | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Eigenvalues (rad^2/s^2, rigid modes exactly 0) and mode shapes ``V q`` (n, m) at
+        ``p0 + dp``, up to ``lambda_max`` if given: what `solve` and `shapes` give together,
+        without forming the coefficients ``q`` when the mass does not depend on the parameters
+        (the shapes are ``(V L^-T) q_standard``, ``V L^-T`` formed once; use it on a basis cut
+        to the rows needed, whose ``V`` is small)."""
+        lam, q = self._eigen(dp, lambda_max)
+        if self._standard is None:
+            return lam, self.V @ q
+        return lam, self._standard_V @ q
+
+    @cached_property
+    def _standard_V(self) -> np.ndarray:
+        """``V L^-T``, the basis of the standard-form coefficients (n, nb)."""
+        return sla.solve_triangular(self._standard.L, self.V.T, lower=True).T
+
+    def _eigen(self, dp: Sequence[float], lambda_max: float | None) -> tuple[np.ndarray, ...]:
+        """Eigenvalues (rigid set to 0) and eigenvectors: M-normalised coefficients, or with a
+        parameter-independent mass those of the standard form ``L^-1 K(p) L^-T``."""
+        # divide and conquer on the whole problem, then the subset: measured on the nominal TPF
+        # basis (n = 680, 558 modes kept at 1.1x, one thread, CPU, load 7) standard form evd
+        # 105-136 ms, evr 168 ms, generalised gvd (the mass as it is) 210 ms; tridiagonal
+        # reduction + stevd + back-transform of 66 rows only 113 ms (not worth its code)
+        if self._standard is not None:
+            dp = np.atleast_1d(np.asarray(dp, float))
+            if dp.size != len(self.dk):
+                raise FEError(f"{dp.size} parameter changes for {len(self.dk)} parameters")
+            st = self._standard
+            k = st.k0 + sum(d * a for d, a in zip(dp, st.dk, strict=True))
+            lam, q = sla.eigh(k, driver="evd", overwrite_a=True, check_finite=False)
         else:
+            k, m = self.matrices(dp)
             lam, q = sla.eigh(k, m, driver="gvd")
         if lambda_max is not None:
             keep = int(np.searchsorted(lam, float(lambda_max), side="right"))
@@ -147,9 +177,37 @@ class ReducedBasis:
             raise FEError(f"only {lam.size} modes found, fewer than n_rigid={self.n_rigid}")
         lam = lam.copy()
         lam[: self.n_rigid] = 0.0
-        return ReducedModes(lam, q, self.n_rigid)
+        return lam, q
 
     def shapes(self, modes: ReducedModes, rows: np.ndarray | slice | None = None) -> np.ndarray:
         """Mode shapes ``V[rows] q`` in the space of the basis, (n_rows, m)."""
         V = self.V if rows is None else self.V[rows]
         return V @ modes.coefficients
+
+
+@dataclass(frozen=True)
+class _StandardForm:
+    """``M0 = L L^T`` and the projected stiffness in standard form, ``L^-1 K L^-T``."""
+
+    L: np.ndarray
+    k0: np.ndarray
+    dk: tuple[np.ndarray, ...]
+
+
+def _standard_form(k0, m0, dk, dm) -> _StandardForm | None:
+    """The standard form of ``K(p) q = lambda M0 q`` when the mass does not depend on the
+    parameters (formed once: each point is then one standard symmetric eigenproblem), else
+    None."""
+    if any(np.any(a) for a in dm):
+        return None
+    try:
+        L = np.linalg.cholesky(m0)
+    except np.linalg.LinAlgError:
+        raise FEError("projected mass m0 is not positive definite") from None
+
+    def congruent(A: np.ndarray) -> np.ndarray:
+        X = sla.solve_triangular(L, A, lower=True)
+        X = sla.solve_triangular(L, X.T, lower=True)
+        return 0.5 * (X + X.T)
+
+    return _StandardForm(L, congruent(k0), tuple(congruent(a) for a in dk))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import scipy.linalg as sla
 
 from models.structure import FEError
 from models.structure.reduced import ReducedBasis
@@ -51,3 +52,30 @@ def test_cutoff_and_errors(basis):
     assert np.all(rm.frequencies_hz <= 50)
     with pytest.raises(FEError, match="parameter changes"):
         basis.solve([0.1, 0.2])
+
+
+def test_standard_form_matches_the_generalised_problem(basis):
+    """The once-formed standard form (mass independent of the parameter) against LAPACK's
+    generalised solver on the projected matrices, and its shapes without the coefficients."""
+    ds, lam_max = 0.15, (2 * np.pi * 60) ** 2
+    assert basis._standard is not None  # the chord modulus leaves the mass alone
+    k, m = basis.matrices([ds])
+    lam, q = sla.eigh(k, m, driver="gvd")
+    keep = int(np.searchsorted(lam, lam_max, side="right"))
+    rm = basis.solve([ds], lambda_max=lam_max)
+    assert rm.eigenvalues.size == keep
+    assert np.allclose(rm.eigenvalues[N_RIGID:], lam[N_RIGID:keep], rtol=1e-11)
+    # same M-normalised vectors up to sign (no repeated flexible eigenvalues on the frame)
+    flex = slice(N_RIGID, keep)
+    signs = np.sign(np.sum(rm.coefficients[:, flex] * q[:, flex], axis=0))
+    assert np.allclose(rm.coefficients[:, flex] * signs, q[:, flex], atol=1e-8)
+    eig_lam, shapes = basis.eigen_shapes([ds], lambda_max=lam_max)
+    assert np.array_equal(eig_lam, rm.eigenvalues)
+    assert np.allclose(shapes, basis.shapes(rm), rtol=0, atol=1e-10 * np.abs(shapes).max())
+
+
+def test_mass_must_be_positive_definite(basis):
+    m0 = basis.m0.copy()
+    m0[0, 0] = -1.0
+    with pytest.raises(FEError, match="positive definite"):
+        ReducedBasis(basis.V, basis.k0, m0, basis.dk, basis.dm, N_RIGID)

@@ -440,10 +440,9 @@ def plant_basis(model, basis: ReanalysisBasis) -> PlantBasis:
 
 def plant_modes(plant: PlantBasis, ds: Sequence[float], f_max_hz: float) -> Modes:
     """Modes at scale factors ``1 + ds`` up to ``f_max_hz``, shapes at ``plant.nodes``."""
-    rm = plant.basis.solve(ds, lambda_max=(2 * np.pi * f_max_hz) ** 2)
-    return Modes(
-        rm.frequencies_hz, rm.omega, plant.basis.V @ rm.coefficients, plant.nodes, rm.n_rigid
-    )
+    lam, shapes = plant.basis.eigen_shapes(ds, lambda_max=(2 * np.pi * f_max_hz) ** 2)
+    omega = np.sqrt(lam)  # >= 0: the flexible eigenvalues of K(s) >= 0, the rigid ones set to 0
+    return Modes(omega / (2 * np.pi), omega, shapes, plant.nodes, plant.basis.n_rigid)
 
 
 def reduced_modes(
