@@ -146,10 +146,10 @@ class ReducedBasis:
         lam, q = self._eigen(dp, lambda_max)
         if self._standard is None:
             return lam, self.V @ q
-        return lam, self._standard_V @ q
+        return lam, self._standard_shapes @ q
 
     @cached_property
-    def _standard_V(self) -> np.ndarray:
+    def _standard_shapes(self) -> np.ndarray:
         """``V L^-T``, the basis of the standard-form coefficients (n, nb)."""
         return sla.solve_triangular(self._standard.L, self.V.T, lower=True).T
 
