@@ -15,7 +15,7 @@ import pytest
 
 from blocks.performance import analyze
 from blocks.uncertainty import LogNormal, Normal, UncertaintyError, Uniform
-from tpf_sci.design.vector import ConstantsVector, DesignVector, save_design
+from tpf_sci.design.vector import ConstantsVector, DesignError, DesignVector, save_design
 from tpf_sci.model.integrated import OUTPUTS
 from tpf_sci.studies.uncertainty import (
     ReanalysisData,
@@ -238,3 +238,25 @@ def test_monte_carlo_is_identical_twice_and_on_two_workers(model):
     for other in runs[1:]:
         for o in OUTPUTS:
             np.testing.assert_array_equal(other.monte_carlo.outputs[o], first.outputs[o])
+
+
+def test_sampled_noise_level_reads_the_nominal_table(model):
+    """On the shared grid a sampled sensor-noise level reads level^2 times the nominal noise's
+    lattice table: the RMS equal those with the sampled block's own spectrum on that grid."""
+    import copy
+
+    from tpf_sci.studies.lattice import ScaledSpectrum
+
+    params = {"modal_damping": 1.3e-2, "sensor_noise": 1.7}
+    diagram, grid = TPFUncertaintyModel().evaluate(params, model)
+    sn = diagram.block("sn")
+    assert isinstance(sn.spectrum, ScaledSpectrum) and sn.spectrum.factor == pytest.approx(2.89)
+    own = copy.copy(sn)
+    own.spectrum = model.full.block("sn").with_parameters(level=1.7).spectrum
+    direct = diagram.copy()
+    direct.replace(own)
+    np.testing.assert_allclose(
+        analyze(diagram, grid, modal=False).rms, analyze(direct, grid, modal=False).rms, rtol=1e-12
+    )
+    with pytest.raises(DesignError, match="scale factor must be >= 0"):
+        ScaledSpectrum(sn.spectrum, -1.0)

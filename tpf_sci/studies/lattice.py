@@ -11,13 +11,16 @@ checked once on the lattice (`LatticeSpectrum`, per process) and each point read
 index, instead of evaluating and checking ~10^4 PSD matrices per point.
 
 `LatticeSpectrum` is exact: at frequencies off the lattice (the band ends) it evaluates (and
-checks) the original spectrum.
+checks) the original spectrum. A source whose spectrum is a non-negative multiple of a tabulated
+one (a sampled sensor-noise level) reads the table times the factor (`ScaledSpectrum`), with no
+new evaluation or check.
 """
 
 from __future__ import annotations
 
 import copy
-from collections.abc import Sequence
+from collections import OrderedDict
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,11 +30,11 @@ from blocks.freqgrid import FrequencyGrid, frequency_grid, grid_limits
 from blocks.spectra import Spectrum, check_psd_matrices
 from tpf_sci.design.vector import DesignError
 
-__all__ = ["GridLattice", "LatticeSpectrum", "lattice_of", "on_lattice"]
+__all__ = ["GridLattice", "LatticeSpectrum", "ScaledSpectrum", "lattice_of", "on_lattice"]
 
-#: Lattice spectra of this process, by (lattice, id of the original spectrum); each entry holds
-#: the original, so its id stays unique while the entry lives.
-_TABLES: dict[tuple, tuple[Spectrum, LatticeSpectrum]] = {}
+#: Lattice spectra of this process, by (lattice, id of the original spectrum), least recently
+#: used first; each entry holds the original, so its id stays unique while the entry lives.
+_TABLES: OrderedDict[tuple, tuple[Spectrum, LatticeSpectrum]] = OrderedDict()
 _MAX_TABLES = 16
 
 
@@ -136,29 +139,67 @@ class LatticeSpectrum(Spectrum):
         return out
 
 
+class ScaledSpectrum(Spectrum):
+    """``factor`` times a spectrum, checked when the spectrum is (a non-negative multiple of a
+    checked PSD is one).
+
+    Parameters
+    ----------
+    original : the spectrum
+    factor : the multiple, >= 0
+    """
+
+    def __init__(self, original: Spectrum, factor: float) -> None:
+        if not factor >= 0:
+            raise DesignError(f"spectrum scale factor must be >= 0, got {factor}")
+        self.original, self.factor = original, float(factor)
+        self.size = original.size
+        self.breakpoints = tuple(original.breakpoints)
+        self.band = tuple(original.band)
+
+    @property
+    def checks_values(self) -> bool:
+        """As the original's."""
+        return self.original.checks_values
+
+    def _evaluate(self, f: np.ndarray) -> np.ndarray:
+        return self.factor * self.original(f)
+
+
 def _tabulated(spectrum: Spectrum, lattice: GridLattice, f_hz: np.ndarray) -> LatticeSpectrum:
     key = (lattice, id(spectrum))
-    if key not in _TABLES:
-        if len(_TABLES) >= _MAX_TABLES:
-            _TABLES.clear()
+    if key in _TABLES:
+        _TABLES.move_to_end(key)
+    else:
+        while len(_TABLES) >= _MAX_TABLES:
+            _TABLES.popitem(last=False)
         _TABLES[key] = (spectrum, LatticeSpectrum(spectrum, f_hz))
     return _TABLES[key][1]
 
 
-def on_lattice(diagram: Diagram, lattice: GridLattice, sources: Sequence[str]) -> Diagram:
+def on_lattice(
+    diagram: Diagram,
+    lattice: GridLattice,
+    sources: Sequence[str],
+    scaled: Mapping[str, tuple[Spectrum, float]] | None = None,
+) -> Diagram:
     """A copy of ``diagram`` whose named sources read their spectra from lattice tables.
 
     The tables are built on first use in this process (one evaluation and check of each
     spectrum on the whole lattice) and reused while the source's spectrum object is the same.
+    ``scaled`` maps a source name to ``(spectrum, factor)``: that source reads ``factor`` times
+    the table of ``spectrum`` (its spectrum must be exactly that multiple, e.g. a sensor-noise
+    level applied to the nominal noise).
     """
     out = diagram.copy()
     f_hz: np.ndarray | None = None
-    for name in sources:
-        block = out.block(name)
-        key = (lattice, id(block.spectrum))
-        if key not in _TABLES and f_hz is None:
+    tables = {name: (out.block(name).spectrum, None) for name in sources}
+    tables.update(scaled or {})
+    for name, (spectrum, factor) in tables.items():
+        if (lattice, id(spectrum)) not in _TABLES and f_hz is None:
             f_hz = lattice.lattice(diagram).f_hz
-        new = copy.copy(block)
-        new.spectrum = _tabulated(block.spectrum, lattice, f_hz)
+        new = copy.copy(out.block(name))
+        table = _tabulated(spectrum, lattice, f_hz)
+        new.spectrum = table if factor is None else ScaledSpectrum(table, factor)
         out.replace(new)
     return out

@@ -193,7 +193,12 @@ class TPFUncertaintyModel:
             nominal = [
                 b.name for b in full.sources if b.spectrum is model.full.block(b.name).spectrum
             ]
-            full = on_lattice(full, lattice, nominal)
+            # a sampled noise level is the nominal noise spectrum times level^2: its table
+            scaled, sn = {}, model.full.block("sn") if "sensor_noise" in params else None
+            if sn is not None and sn.parameters["level"] > 0:
+                ratio = float(params["sensor_noise"]) / sn.parameters["level"]
+                scaled["sn"] = (sn.spectrum, ratio**2)
+            full = on_lattice(full, lattice, nominal, scaled)
             return select_variant(full, self.variant), lattice.grid(full)
 
     def __call__(self, params: Mapping[str, float], model: Any) -> dict[str, float]:
