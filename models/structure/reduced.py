@@ -6,7 +6,10 @@ M-orthonormalised (directions with relative weight below ``drop_tol`` are droppe
 enter linearly, such as a modulus or a density; a first-order model otherwise) the projected
 problem ``V^T K(p) V q = lambda V^T M(p) V q`` is small and dense and is solved per point; the
 modes are ``phi = V q``. The projected matrices are formed once, so one point costs one dense
-generalised eigenproblem of the basis size.
+generalised eigenproblem of the basis size; when the mass does not depend on the parameters (a
+modulus), the standard form ``L^-1 K(p) L^-T`` (``M0 = L L^T``) is formed once too and each point
+is one standard symmetric eigenproblem (`ReducedBasis.eigen_shapes`: shapes without the
+coefficients, on a basis cut to the rows needed).
 """
 
 from __future__ import annotations
