@@ -441,7 +441,7 @@ def plant_basis(model, basis: ReanalysisBasis) -> PlantBasis:
 def plant_modes(plant: PlantBasis, ds: Sequence[float], f_max_hz: float) -> Modes:
     """Modes at scale factors ``1 + ds`` up to ``f_max_hz``, shapes at ``plant.nodes``."""
     lam, shapes = plant.basis.eigen_shapes(ds, lambda_max=(2 * np.pi * f_max_hz) ** 2)
-    omega = np.sqrt(lam)  # >= 0: the flexible eigenvalues of K(s) >= 0, the rigid ones set to 0
+    omega = np.sign(lam) * np.sqrt(np.abs(lam))  # as `ReducedModes.omega`
     return Modes(omega / (2 * np.pi), omega, shapes, plant.nodes, plant.basis.n_rigid)
 
 
