@@ -182,6 +182,7 @@ def test_shared_lattice_grid_and_spectra(shared):
     for src in full.sources:
         table = tabulated.block(src.name).spectrum
         assert isinstance(table, LatticeSpectrum) and table is not src.spectrum
+        assert table.diagonal == (src.name == "sn")  # independent noise channels: the diagonal
         np.testing.assert_array_equal(table(grid.f_hz), src.spectrum(grid.f_hz))
         np.testing.assert_array_equal(table(off), src.spectrum(off))
     perf = analyze(select_variant(full, VARIANT), own, check_stability=False)

@@ -109,6 +109,9 @@ def lattice_of(
 class LatticeSpectrum(Spectrum):
     """A spectrum evaluated and checked once on a lattice; exact lookups, else the original.
 
+    A spectrum that is diagonal at every lattice point (independent channels, e.g. sensor
+    noise) is stored as its diagonal (``table`` (n, size) instead of (n, size, size)).
+
     Parameters
     ----------
     original : the spectrum
@@ -121,20 +124,32 @@ class LatticeSpectrum(Spectrum):
         self.breakpoints = tuple(original.breakpoints)
         self.band = tuple(original.band)
         self.f_hz = np.asarray(f_hz, float)
-        self.table = check_psd_matrices(original(self.f_hz), self.size, "lattice spectrum")
+        table = check_psd_matrices(original(self.f_hz), self.size, "lattice spectrum")
+        diagonal = np.einsum("fii->fi", table)
+        off = table.copy()
+        np.einsum("fii->fi", off)[:] = 0
+        self.diagonal = not np.any(off)
+        self.table = diagonal.copy() if self.diagonal else table
 
     @property
     def checks_values(self) -> bool:
         """Every value returned is checked (the table once, off-lattice values per call)."""
         return True
 
+    def _lookup(self, idx: np.ndarray) -> np.ndarray:
+        if not self.diagonal:
+            return self.table[idx]
+        out = np.zeros((idx.size, self.size, self.size), dtype=complex)
+        np.einsum("fii->fi", out)[:] = self.table[idx]
+        return out
+
     def _evaluate(self, f: np.ndarray) -> np.ndarray:
         idx = np.minimum(np.searchsorted(self.f_hz, f), self.f_hz.size - 1)
         found = self.f_hz[idx] == f
         if found.all():
-            return self.table[idx]
+            return self._lookup(idx)
         out = np.empty((f.size, self.size, self.size), dtype=complex)
-        out[found] = self.table[idx[found]]
+        out[found] = self._lookup(idx[found])
         out[~found] = check_psd_matrices(self.original(f[~found]), self.size, "spectrum")
         return out
 
