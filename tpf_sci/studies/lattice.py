@@ -11,13 +11,16 @@ checked once on the lattice (`LatticeSpectrum`, per process) and each point read
 index, instead of evaluating and checking ~10^4 PSD matrices per point.
 
 `LatticeSpectrum` is exact: at frequencies off the lattice (the band ends) it evaluates (and
-checks) the original spectrum.
+checks) the original spectrum. A source whose spectrum is a non-negative multiple of a tabulated
+one (a sampled sensor-noise level) reads the table times the factor (`ScaledSpectrum`), with no
+new evaluation or check.
 """
 
 from __future__ import annotations
 
 import copy
-from collections.abc import Sequence
+from collections import OrderedDict
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,11 +30,11 @@ from blocks.freqgrid import FrequencyGrid, frequency_grid, grid_limits
 from blocks.spectra import Spectrum, check_psd_matrices
 from tpf_sci.design.vector import DesignError
 
-__all__ = ["GridLattice", "LatticeSpectrum", "lattice_of", "on_lattice"]
+__all__ = ["GridLattice", "LatticeSpectrum", "ScaledSpectrum", "lattice_of", "on_lattice"]
 
-#: Lattice spectra of this process, by (lattice, id of the original spectrum); each entry holds
-#: the original, so its id stays unique while the entry lives.
-_TABLES: dict[tuple, tuple[Spectrum, LatticeSpectrum]] = {}
+#: Lattice spectra of this process, by (lattice, id of the original spectrum), least recently
+#: used first; each entry holds the original, so its id stays unique while the entry lives.
+_TABLES: OrderedDict[tuple, tuple[Spectrum, LatticeSpectrum]] = OrderedDict()
 _MAX_TABLES = 16
 
 
@@ -53,11 +56,14 @@ class GridLattice:
 
     def __post_init__(self) -> None:
         if not (0 < self.f_min < self.f_max < np.inf):
-            raise DesignError(f"lattice limits must be 0 < f_min < f_max, got {self.f_min}, "
-                              f"{self.f_max}")  # fmt: skip
+            raise DesignError(
+                f"lattice limits must be 0 < f_min < f_max, got {self.f_min}, {self.f_max}"
+            )
         if not (self.zeta_min > 0 and self.points_per_bandwidth > 0):
-            raise DesignError(f"lattice zeta_min ({self.zeta_min}) and points_per_bandwidth "
-                              f"({self.points_per_bandwidth}) must be > 0")  # fmt: skip
+            raise DesignError(
+                f"lattice zeta_min ({self.zeta_min}) and points_per_bandwidth "
+                f"({self.points_per_bandwidth}) must be > 0"
+            )
 
     def grid(self, diagram: Diagram) -> FrequencyGrid:
         """The diagram's graded grid on this lattice, over the diagram's own band.
@@ -72,8 +78,10 @@ class GridLattice:
         """
         lo, hi = grid_limits(diagram)
         if not (self.f_min <= lo and hi <= self.f_max):
-            raise DesignError(f"grid band {lo:.6g}-{hi:.6g} Hz is outside the lattice "
-                              f"{self.f_min:.6g}-{self.f_max:.6g} Hz")  # fmt: skip
+            raise DesignError(
+                f"grid band {lo:.6g}-{hi:.6g} Hz is outside the lattice "
+                f"{self.f_min:.6g}-{self.f_max:.6g} Hz"
+            )
         g = self.lattice(diagram, graded=True)
         inside = (g.f_hz > lo) & (g.f_hz < hi)
         f = np.concatenate([[lo], g.f_hz[inside], [hi]])
@@ -83,9 +91,14 @@ class GridLattice:
     def lattice(self, diagram: Diagram, graded: bool = False) -> FrequencyGrid:
         """The whole lattice (with the diagram's breakpoints), or its graded subset."""
         kwargs = {} if graded else {"grading": None}
-        return frequency_grid(diagram, f_min=self.f_min, f_max=self.f_max,
-                              zeta_min=self.zeta_min,
-                              points_per_bandwidth=self.points_per_bandwidth, **kwargs)  # fmt: skip
+        return frequency_grid(
+            diagram,
+            f_min=self.f_min,
+            f_max=self.f_max,
+            zeta_min=self.zeta_min,
+            points_per_bandwidth=self.points_per_bandwidth,
+            **kwargs,
+        )
 
 
 def lattice_of(
@@ -106,6 +119,9 @@ def lattice_of(
 class LatticeSpectrum(Spectrum):
     """A spectrum evaluated and checked once on a lattice; exact lookups, else the original.
 
+    A spectrum that is diagonal at every lattice point (independent channels, e.g. sensor
+    noise) is stored as its diagonal (``table`` (n, size) instead of (n, size, size)).
+
     Parameters
     ----------
     original : the spectrum
@@ -118,47 +134,97 @@ class LatticeSpectrum(Spectrum):
         self.breakpoints = tuple(original.breakpoints)
         self.band = tuple(original.band)
         self.f_hz = np.asarray(f_hz, float)
-        self.table = check_psd_matrices(original(self.f_hz), self.size, "lattice spectrum")
+        table = check_psd_matrices(original(self.f_hz), self.size, "lattice spectrum")
+        diagonal = np.einsum("fii->fi", table)
+        off = table.copy()
+        np.einsum("fii->fi", off)[:] = 0
+        self.diagonal = not np.any(off)
+        self.table = diagonal.copy() if self.diagonal else table
 
     @property
     def checks_values(self) -> bool:
         """Every value returned is checked (the table once, off-lattice values per call)."""
         return True
 
+    def _lookup(self, idx: np.ndarray) -> np.ndarray:
+        if not self.diagonal:
+            return self.table[idx]
+        out = np.zeros((idx.size, self.size, self.size), dtype=complex)
+        np.einsum("fii->fi", out)[:] = self.table[idx]
+        return out
+
     def _evaluate(self, f: np.ndarray) -> np.ndarray:
         idx = np.minimum(np.searchsorted(self.f_hz, f), self.f_hz.size - 1)
         found = self.f_hz[idx] == f
         if found.all():
-            return self.table[idx]
+            return self._lookup(idx)
         out = np.empty((f.size, self.size, self.size), dtype=complex)
-        out[found] = self.table[idx[found]]
+        out[found] = self._lookup(idx[found])
         out[~found] = check_psd_matrices(self.original(f[~found]), self.size, "spectrum")
         return out
 
 
+class ScaledSpectrum(Spectrum):
+    """``factor`` times a spectrum, checked when the spectrum is (a non-negative multiple of a
+    checked PSD is one).
+
+    Parameters
+    ----------
+    original : the spectrum
+    factor : the multiple, >= 0
+    """
+
+    def __init__(self, original: Spectrum, factor: float) -> None:
+        if not factor >= 0:
+            raise DesignError(f"spectrum scale factor must be >= 0, got {factor}")
+        self.original, self.factor = original, float(factor)
+        self.size = original.size
+        self.breakpoints = tuple(original.breakpoints)
+        self.band = tuple(original.band)
+
+    @property
+    def checks_values(self) -> bool:
+        """As the original's."""
+        return self.original.checks_values
+
+    def _evaluate(self, f: np.ndarray) -> np.ndarray:
+        return self.factor * self.original(f)
+
+
 def _tabulated(spectrum: Spectrum, lattice: GridLattice, f_hz: np.ndarray) -> LatticeSpectrum:
     key = (lattice, id(spectrum))
-    if key not in _TABLES:
-        if len(_TABLES) >= _MAX_TABLES:
-            _TABLES.clear()
+    if key in _TABLES:
+        _TABLES.move_to_end(key)
+    else:
+        while len(_TABLES) >= _MAX_TABLES:
+            _TABLES.popitem(last=False)
         _TABLES[key] = (spectrum, LatticeSpectrum(spectrum, f_hz))
     return _TABLES[key][1]
 
 
-def on_lattice(diagram: Diagram, lattice: GridLattice, sources: Sequence[str]) -> Diagram:
+def on_lattice(
+    diagram: Diagram,
+    lattice: GridLattice,
+    sources: Sequence[str],
+    scaled: Mapping[str, tuple[Spectrum, float]] | None = None,
+) -> Diagram:
     """A copy of ``diagram`` whose named sources read their spectra from lattice tables.
 
     The tables are built on first use in this process (one evaluation and check of each
     spectrum on the whole lattice) and reused while the source's spectrum object is the same.
+    ``scaled`` maps a source name to ``(spectrum, factor)``: that source reads ``factor`` times
+    the table of ``spectrum`` (its spectrum must be exactly that multiple, e.g. a sensor-noise
+    level applied to the nominal noise).
     """
     out = diagram.copy()
     f_hz: np.ndarray | None = None
-    for name in sources:
-        block = out.block(name)
-        key = (lattice, id(block.spectrum))
-        if key not in _TABLES and f_hz is None:
+    tables = {name: (out.block(name).spectrum, None) for name in sources}
+    tables.update(scaled or {})
+    for name, (spectrum, factor) in tables.items():
+        if (lattice, id(spectrum)) not in _TABLES and f_hz is None:
             f_hz = lattice.lattice(diagram).f_hz
-        new = copy.copy(block)
-        new.spectrum = _tabulated(block.spectrum, lattice, f_hz)
+        new = copy.copy(out.block(name))
+        table = _tabulated(spectrum, lattice, f_hz)
+        new.spectrum = table if factor is None else ScaledSpectrum(table, factor)
         out.replace(new)
     return out
