@@ -85,8 +85,10 @@ def main() -> None:
         (export,) = driven.exported_inputs
         white_in = {f"{export.block}.{export.port}": white}
         cases = ((ol, None), (driven, white_in))
-        exact = [clock.run("closed form", closed_form_analysis, dg, band, sp, OUTPUTS).rms
-                 for dg, sp in cases]  # fmt: skip
+        exact = [
+            clock.run("closed form", closed_form_analysis, dg, band, sp, OUTPUTS).rms
+            for dg, sp in cases
+        ]
         for dg, sp in cases[:1]:
             clock.run(
                 "closed form + modes (RWA)", closed_form_analysis, dg, band, sp, OUTPUTS, True
@@ -105,8 +107,10 @@ def main() -> None:
         f"{band[1]:.4f} Hz; load {load0:.1f} -> {load1:.1f}"
     )
     for name in clock.cpu:
-        print(f"  {name:28}: {1e3 * clock.cpu[name] / n:8.1f} ms CPU/point, "
-              f"{1e3 * clock.wall[name] / n:8.1f} ms wall/point")  # fmt: skip
+        print(
+            f"  {name:28}: {1e3 * clock.cpu[name] / n:8.1f} ms CPU/point, "
+            f"{1e3 * clock.wall[name] / n:8.1f} ms wall/point"
+        )
     ratio = clock.cpu["grid"] / clock.cpu["closed form"]
     print(f"  grid / closed form CPU: {ratio:.1f}x (RWA + white, {len(OUTPUTS)} outputs)")
     print(

@@ -174,9 +174,10 @@ def save_study(study, path: str) -> None:
     table = np.column_stack(list(cols.values()))
     write_atomic(
         path,
-        lambda fh: np.savetxt(fh, table, delimiter=",", fmt="%.10g", header=",".join(cols),
-                              comments=""),
-    )  # fmt: skip
+        lambda fh: np.savetxt(
+            fh, table, delimiter=",", fmt="%.10g", header=",".join(cols), comments=""
+        ),
+    )
     print(f"wrote {path}")
 
 

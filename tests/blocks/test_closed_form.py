@@ -90,11 +90,12 @@ def _quadrature(H, bands, f_lo, f_hi, breaks):
     points = sorted({x for x in breaks if f_lo < x < f_hi})
     return np.array(
         [
-            quad(integrand, f_lo, f_hi, args=(i,), points=points, limit=4000, epsabs=0,
-                 epsrel=1e-13)[0]
+            quad(
+                integrand, f_lo, f_hi, args=(i,), points=points, limit=4000, epsabs=0, epsrel=1e-13
+            )[0]
             for i in range(H(1.0).shape[0])
         ]
-    )  # fmt: skip
+    )
 
 
 # ----- the integrals ---------------------------------------------------------------------------
@@ -115,10 +116,13 @@ def test_band_integrals_match_quadrature_with_rigid_modes(modes, f_lo, f_hi, pow
 
         pts = sorted({x for x in breaks if f_lo < x < f_hi})
         tol = 1e-13 * abs(J[k, n])  # an absolute floor: the imaginary part of J_kk is 0
-        ref = [quad(part, f_lo, f_hi, args=(fn,), points=pts, limit=4000, epsabs=tol,
-                    epsrel=1e-13)[0] for fn in (np.real, np.imag)]  # fmt: skip
-        np.testing.assert_allclose([J[k, n].real, J[k, n].imag], ref, rtol=1e-10,
-                                   atol=1e-10 * abs(J[k, n]))  # fmt: skip
+        ref = [
+            quad(part, f_lo, f_hi, args=(fn,), points=pts, limit=4000, epsabs=tol, epsrel=1e-13)[0]
+            for fn in (np.real, np.imag)
+        ]
+        np.testing.assert_allclose(
+            [J[k, n].real, J[k, n].imag], ref, rtol=1e-10, atol=1e-10 * abs(J[k, n])
+        )
 
 
 def test_integrals_are_hermitian_and_additive_over_bands(modes):
@@ -189,9 +193,13 @@ def test_power_bands_of_the_library_spectra():
 
 @pytest.mark.parametrize(
     ("args", "needle"),
-    [((2.0, 1.0, 0, np.eye(1)), "lo_hz < hi_hz"), ((0.0, 1.0, -1, np.eye(1)), "power"),
-     ((0.0, 1.0, 0, -np.eye(1)), "positive semidefinite"), ((0.0, 1.0, 0, np.ones(2)), "square")],
-)  # fmt: skip
+    [
+        ((2.0, 1.0, 0, np.eye(1)), "lo_hz < hi_hz"),
+        ((0.0, 1.0, -1, np.eye(1)), "power"),
+        ((0.0, 1.0, 0, -np.eye(1)), "positive semidefinite"),
+        ((0.0, 1.0, 0, np.ones(2)), "square"),
+    ],
+)
 def test_bad_power_band_is_named(args, needle):
     with pytest.raises(SpectrumError, match=needle):
         PowerBand(*args)
@@ -210,9 +218,12 @@ def _chain(modes, bands, static=0.0, bypass=False, feedback=False, dynamic=False
     rng = np.random.default_rng(7)
     C_m, B_m = rng.standard_normal((5, f.size)), rng.standard_normal((f.size, 4))
     src = Port("w", LOADS.labels, "N")
-    spectrum = FunctionSpectrum(lambda x: power_band_psd(bands, x, 4), 4,
-                                sorted({e for b in bands for e in (b.lo_hz, b.hi_hz) if e > 0}),
-                                power_bands=bands)  # fmt: skip
+    spectrum = FunctionSpectrum(
+        lambda x: power_band_psd(bands, x, 4),
+        4,
+        sorted({e for b in bands for e in (b.lo_hz, b.hi_hz) if e > 0}),
+        power_bands=bands,
+    )
     d = Diagram("chain")
     d.add(SourceBlock("src", src, spectrum))
     d.add(GainBlock("mix", rng.standard_normal((4, 4)), [src], [LOADS]))
