@@ -1,4 +1,5 @@
-"""Shared fixtures: one nominal spacecraft and its low modes, built once per session."""
+"""Shared fixtures: one nominal spacecraft and its low modes, and one cache directory for the
+small-model FE solutions and bases, built once per session (per worker)."""
 
 from __future__ import annotations
 
@@ -23,3 +24,11 @@ def nominal_spacecraft() -> Spacecraft:
 def nominal_modes(nominal_spacecraft: Spacecraft):
     """Free-free modes of the nominal spacecraft up to `LOW_MODES_HZ`."""
     return solve_modes(nominal_spacecraft.model, LOW_MODES_HZ)
+
+
+@pytest.fixture(scope="session")
+def cache(tmp_path_factory):
+    """The FE solution and reanalysis-basis cache of the small-model tests (it shadows pytest's
+    own ``cache``). Entries are content-keyed and written atomically, so the modules share it:
+    each small-model solution is computed once per worker, not once per module."""
+    return tmp_path_factory.mktemp("fe_cache")

@@ -28,11 +28,6 @@ DESIGN, CONSTANTS = small_model()
 
 
 @pytest.fixture(scope="module")
-def cache(tmp_path_factory):
-    return tmp_path_factory.mktemp("cache")
-
-
-@pytest.fixture(scope="module")
 def explorer(cache):
     model = build_model(DESIGN, CONSTANTS, cache_dir=cache)
     return Explorer(model, VARIANT, cache_dir=cache)

@@ -35,11 +35,6 @@ DESIGN, CONSTANTS = small_model()
 
 
 @pytest.fixture(scope="module")
-def cache(tmp_path_factory):
-    return tmp_path_factory.mktemp("cache")
-
-
-@pytest.fixture(scope="module")
 def shared(cache):
     model = build_model(DESIGN, CONSTANTS, cache_dir=cache)
     return ModulusData.from_reanalysis(ReanalysisData.build(model, cache_dir=cache))

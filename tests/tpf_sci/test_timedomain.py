@@ -31,11 +31,6 @@ CHEAP_FILTER = ShapingOptions(order=4, allpass_sections=4)
 
 
 @pytest.fixture(scope="module")
-def cache(tmp_path_factory):
-    return tmp_path_factory.mktemp("fe_cache")
-
-
-@pytest.fixture(scope="module")
 def model(cache):
     return build_model(
         DESIGN, CONSTANTS, cache_dir=cache, options=SimulationOptions(shaping=CHEAP_FILTER)

@@ -29,11 +29,6 @@ PPB = 2.0
 
 
 @pytest.fixture(scope="module")
-def cache(tmp_path_factory):
-    return tmp_path_factory.mktemp("fe_cache")
-
-
-@pytest.fixture(scope="module")
 def model(cache):
     from tpf_sci.model.simulation import SimulationOptions, build_model
 
