@@ -31,7 +31,7 @@ from blocks import FrequencyGrid
 from blocks.performance import PerformanceResult, analyze
 from blocks.sensitivity import GradientResult
 from models.structure import Modes, assemble, mass_properties, reduce
-from models.structure.modal import modal_transfer
+from models.structure.modal import modal_transfer, modal_transfer_derivative
 from models.structure.reduced import ReducedBasis
 from models.structure.sensitivity import (
     ModalSensitivity,
@@ -283,8 +283,7 @@ def _plant_derivative(plant, ms: ModalSensitivity, dphi_in, dphi_out, zeta):
 
     def d_response(f: np.ndarray) -> np.ndarray:
         g = modal_transfer(omega, zeta, f)
-        w = 2 * np.pi * f[:, None]
-        dg = -(g**2) * (ms.d_eigenvalues[None] + 2j * zeta[None] * w * ms.d_omega[None])
+        dg = modal_transfer_derivative(g, omega, zeta, f, ms.d_eigenvalues, ms.d_omega)
         return (
             np.einsum("ok,fk,ik->foi", dphi_out, g, phi_in, optimize=True)
             + np.einsum("ok,fk,ik->foi", phi_out, g, dphi_in, optimize=True)
