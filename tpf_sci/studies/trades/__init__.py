@@ -2,6 +2,8 @@
 
 * `block_trades` (on `blocks.sweep`): block-parameter sweeps reusing cached block responses, with
   analytic gradients; isoperformance grids and contour following.
+* `core_trades`: the isolator corner and optical-control bandwidth on the explorer's core (one
+  structural product per grid), for isoperformance grids and contours on the full model.
 * `fe`: FE eigen-sensitivities, analytic d(RMS)/d(structural parameter), reduced-basis and
   full re-analysis.
 * `modulus`: the chapter-8 truss-modulus study (open loop, OPD, grid convergence);
@@ -20,7 +22,9 @@ from tpf_sci.studies.trades.block_trades import (
     block_sweep,
     follow_contour,
     isoperformance_grid,
+    trade_evaluator,
 )
+from tpf_sci.studies.trades.core_trades import CORE_FIELDS, CoreTrades, core_applies
 from tpf_sci.studies.trades.elasticities import DEFAULT_FIELDS, Elasticities, elasticities
 from tpf_sci.studies.trades.fe import (
     BASIS_MARGIN,
@@ -63,9 +67,11 @@ from tpf_sci.studies.trades.regeneration import (
 __all__ = [
     "BASIS_MARGIN",
     "BLOCK_FIELDS",
+    "CORE_FIELDS",
     "DEFAULT_FIELDS",
     "BlockSweep",
     "ContourPath",
+    "CoreTrades",
     "EdgeCrossing",
     "Elasticities",
     "FESensitivities",
@@ -81,6 +87,7 @@ __all__ = [
     "TradeEvaluator",
     "VariantModulusStudy",
     "block_sweep",
+    "core_applies",
     "design_sweep",
     "edge_crossings",
     "elasticities",
@@ -101,6 +108,7 @@ __all__ = [
     "swing_summary",
     "taper_design",
     "taper_sweep",
+    "trade_evaluator",
     "variant_modulus_study",
     "with_solution",
 ]

@@ -18,6 +18,7 @@ import numpy as np
 from blocks import FrequencyGrid
 from blocks.sweep import BlockSweep
 from tpf_sci.design.vector import DesignError
+from tpf_sci.studies.trades.core_trades import CoreTrades, core_applies
 from tpf_sci.wiring import block_fields
 
 __all__ = [
@@ -31,6 +32,7 @@ __all__ = [
     "follow_contour",
     "isoperformance_grid",
     "model_trades",
+    "trade_evaluator",
 ]
 
 #: Design fields available as block-parameter trades, and the block each acts on.
@@ -96,6 +98,15 @@ class TradeEvaluator:
         return point.rms, np.column_stack(cols)
 
 
+def trade_evaluator(model, variant: str, fields: Sequence[str], grid=None):
+    """The cheapest evaluator of block trades ``fields``: `CoreTrades` (one structural product,
+    then the small isolator, attitude-loop and optical-control pieces per point) where it
+    applies (`core_applies`), else `TradeEvaluator`; both called as ``ev(values)``."""
+    if core_applies(model, variant, fields):
+        return CoreTrades(model, variant, fields, grid)
+    return TradeEvaluator(model, variant, fields, grid)
+
+
 @dataclass(frozen=True)
 class SweepResult:
     """A 1-D trade: RMS and d RMS / d value of every output at each value (SI; Hz)."""
@@ -140,11 +151,35 @@ class IsoGrid:
 
 
 def isoperformance_grid(
-    model, variant: str, corners: Sequence[float], bandwidths: Sequence[float], grid=None
+    model,
+    variant: str,
+    corners: Sequence[float],
+    bandwidths: Sequence[float],
+    grid=None,
+    method: str = "auto",
 ) -> IsoGrid:
-    """The nested-loop grid of thesis 7.2.1 (one cached cut, one small solve per point)."""
-    ev = TradeEvaluator(model, variant, BLOCK_FIELDS, grid)
+    """The nested-loop grid of thesis 7.2.1 over isolator corner x optical-control bandwidth.
+
+    Parameters
+    ----------
+    model : tpf_sci.model.simulation.TPFModel
+    variant : str
+    corners, bandwidths : sequences of float, Hz
+    grid : FrequencyGrid or array, optional (default the model's converged grid)
+    method : {"auto", "core", "sweep"}
+        ``"core"``: `CoreTrades` (one core per corner, one filter per bandwidth, a matrix
+        product for the grid); ``"sweep"``: `TradeEvaluator` (one cached cut, one small solve
+        per frequency at each point); ``"auto"``: the core where it applies (`core_applies`).
+    """
+    if method not in ("auto", "core", "sweep"):
+        raise DesignError(f"method must be 'auto', 'core' or 'sweep', got {method!r}")
     c, b = np.asarray(corners, float), np.asarray(bandwidths, float)
+    use_core = method == "core" or (method == "auto" and core_applies(model, variant, BLOCK_FIELDS))
+    if use_core:
+        ev = CoreTrades(model, variant, BLOCK_FIELDS, grid)
+        rms, d = ev.grid_values(c, b)
+        return IsoGrid(variant, c, b, ev.output_names, rms, d)
+    ev = TradeEvaluator(model, variant, BLOCK_FIELDS, grid)
     rms = np.zeros((c.size, b.size, len(ev.output_names)))
     d = np.zeros((*rms.shape, 2))
     for i, ci in enumerate(c):
@@ -164,7 +199,7 @@ class ContourPath:
 
 
 def follow_contour(
-    evaluator: TradeEvaluator,
+    evaluator: TradeEvaluator | CoreTrades,
     output: str,
     level: float,
     start: Sequence[float],
