@@ -5,11 +5,17 @@
 2. The 1000-point truss-modulus sweep with the reduced basis (timed on a sample) versus full FE
    re-solves (one timed, extrapolated).
 
-3. With ``--modulus N``: the chapter-8 study itself (N points over 0.8-1.2, reduced basis, RWA
+3. With ``--iso M``: the M x M isoperformance grid of the notebook (isolator corner 1-25 Hz x
+   optical-control bandwidth 10-200 Hz, with gradients) by `CoreTrades` against the
+   `TradeEvaluator` path on a sample of its points (CPU and wall time per point, the largest
+   differences).
+
+4. With ``--modulus N``: the chapter-8 study itself (N points over 0.8-1.2, reduced basis, RWA
    and white noise, exact closed-form RMS and the fine/half/coarse grids, or with ``--ppb 0``
    the exact RMS alone) and its swing summary.
 
-Usage: ``python benchmarks/bench_trades.py [--small] [--sample N] [--modulus N [--out CSV]]``;
+Usage: ``python benchmarks/bench_trades.py [--small] [--sample N] [--iso M] [--modulus N
+[--out CSV]]``;
 ``--small`` uses the reduced-size model of the tests (n_bays 8, mesh_res 1, f_max 20 Hz).
 """
 
@@ -26,7 +32,14 @@ from blocks.atomic import write_atomic
 from tpf_sci.design.vector import ConstantsVector, DesignVector
 from tpf_sci.model.presets import small_model
 from tpf_sci.model.simulation import build_model, run_simulation
-from tpf_sci.studies.trades import TradeEvaluator, reanalysis_basis, reduced_modes, scaled
+from tpf_sci.studies.trades import (
+    CoreTrades,
+    TradeEvaluator,
+    reanalysis_basis,
+    reduced_modes,
+    scaled,
+)
+from tpf_sci.studies.trades.block_trades import BLOCK_FIELDS
 from tpf_sci.studies.trades.fe import structural_solution
 
 VARIANT = "CL_ISO_ACS_SN_OC"
@@ -37,6 +50,7 @@ def main() -> None:
     ap.add_argument("--small", action="store_true")
     ap.add_argument("--sample", type=int, default=3, help="run_simulation calls timed")
     ap.add_argument("--modulus", type=int, default=0, help="run the modulus study, N points")
+    ap.add_argument("--iso", type=int, default=0, help="time the M x M isoperformance grid")
     ap.add_argument("--sweep-only", action="store_true", help="only the isolator sweep timing")
     ap.add_argument("--out", default=None, help="CSV file for the modulus study")
     ap.add_argument(
@@ -51,6 +65,9 @@ def main() -> None:
     print(f"grid {len(model.grid)} points, {model.solution.modes.n_modes} modes")
     if args.modulus:
         modulus(model, args.modulus, args.ppb, args.out)
+        return
+    if args.iso:
+        iso_grid(model, args.iso, args.sample)
         return
     corners = np.linspace(1, 25, 100)
     t = time.perf_counter()
@@ -108,6 +125,46 @@ def main() -> None:
         f"{1000 * t_full / (t_basis + 1000 * t_red):.1f}x (eigen-solutions only); at 0.8x "
         f"{red.n_modes} vs {full.n_modes} modes, max frequency error {err:.1e}"
     )
+
+
+def _timed(fn, *args):
+    """``(result, cpu s, wall s)`` of one call."""
+    c, w = time.process_time(), time.perf_counter()
+    out = fn(*args)
+    return out, time.process_time() - c, time.perf_counter() - w
+
+
+def iso_grid(model, m: int, sample: int) -> None:
+    """The M x M isoperformance grid by `CoreTrades`, against `TradeEvaluator` on ``sample``
+    of its points (same run)."""
+    corners, bws = np.geomspace(1, 25, m), np.geomspace(10, 200, m)
+    core, c_setup, w_setup = _timed(CoreTrades, model, VARIANT, BLOCK_FIELDS, model.grid)
+    (rms, d), c_grid, w_grid = _timed(core.grid_values, corners, bws)
+    old, c_cut, w_cut = _timed(TradeEvaluator, model, VARIANT, BLOCK_FIELDS, model.grid)
+    rng = np.random.default_rng(0)
+    picks = [(int(i), int(j)) for i, j in rng.integers(0, m, size=(sample, 2))]
+    c_old = w_old = 0.0
+    err_rms = err_d = 0.0
+    for i, j in picks:
+        (r0, d0), c, w = _timed(old, [corners[i], bws[j]])
+        c_old, w_old = c_old + c / sample, w_old + w / sample
+        err_rms = max(err_rms, float(np.max(np.abs(rms[i, j] / r0 - 1))))
+        err_d = max(err_d, float(np.max(np.abs(d[i, j] - d0) / np.abs(d0).max(axis=0))))
+    (_, _), c_pt, w_pt = _timed(core, [corners[1], bws[1]])
+    n = m * m
+    print(f"load {os.getloadavg()[0]:.2f}; {len(core.f_hz)} frequencies")
+    print(
+        f"iso grid {m}x{m} by CoreTrades: setup {c_setup:.2f} s CPU ({w_setup:.2f} s wall) + "
+        f"grid {c_grid:.2f} s CPU ({w_grid:.2f} s wall) = {(c_setup + c_grid) / n:.4f} s CPU "
+        f"per point; one point alone {c_pt:.3f} s CPU ({w_pt:.3f} s wall)"
+    )
+    print(
+        f"TradeEvaluator: cut {c_cut:.2f} s CPU ({w_cut:.2f} s wall), {c_old:.2f} s CPU "
+        f"({w_old:.2f} s wall) per point over {sample} points -> grid "
+        f"{c_cut + n * c_old:.0f} s CPU; ratio {(c_cut + n * c_old) / (c_setup + c_grid):.0f}x "
+        f"(grid), {c_old / c_pt:.0f}x (one point)"
+    )
+    print(f"max relative difference: RMS {err_rms:.1e}, gradient {err_d:.1e}")
 
 
 def modulus(model, n: int, ppb: float, out: str | None) -> None:

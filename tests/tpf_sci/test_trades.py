@@ -13,11 +13,15 @@ from blocks.freqgrid import frequency_grid
 from blocks.performance import analyze
 from tpf_sci.cli.study import add_sweep_parser
 from tpf_sci.design.vector import DesignError
+from tpf_sci.model.integrated import IntegratedOptions
 from tpf_sci.model.presets import small_model
-from tpf_sci.model.simulation import build_model
+from tpf_sci.model.simulation import SimulationOptions, build_model
 from tpf_sci.studies.trades import (
+    BLOCK_FIELDS,
     BlockSweep,
+    CoreTrades,
     TradeEvaluator,
+    core_applies,
     fe_rms_gradient,
     fe_sensitivities,
     follow_contour,
@@ -25,6 +29,7 @@ from tpf_sci.studies.trades import (
     reanalyze,
     scaled,
     structural_solution,
+    trade_evaluator,
     with_solution,
 )
 
@@ -33,8 +38,8 @@ DESIGN, CONSTANTS = small_model()
 
 
 @pytest.fixture(scope="module")
-def model(tmp_path_factory):
-    return build_model(DESIGN, CONSTANTS, cache_dir=tmp_path_factory.mktemp("fe"))
+def model(cache):
+    return build_model(DESIGN, CONSTANTS, cache_dir=cache)
 
 
 @pytest.fixture(scope="module")
@@ -278,3 +283,81 @@ def test_elasticities_combine_block_and_structural_gradients(exact_model, grid):
     assert np.all(ol.values[:, 0] == 0.0) and "OPD12" in ol.text(["OPD12"])
     with pytest.raises(DesignError, match="twice"):
         elasticities(exact_model, VARIANT, ["truss_modulus", "truss_modulus"], grid)
+
+
+# ------------------------------------------------------------------ trades on the explorer core
+CORE_POINTS = [(3.0, 50.0), (12.0, 150.0), (22.0, 15.0)]
+
+
+def _core_fields(variant):
+    needs = {"isolator_corner_hz": "ISO", "oc_bandwidth_hz": "OC"}
+    return [f for f in BLOCK_FIELDS if needs[f] in variant.split("_")]
+
+
+@pytest.mark.parametrize("variant", [VARIANT, "OL_ISO", "CL_ISO_OC", "CL_ACS_SN_OC"])
+def test_core_trades_equal_trade_evaluator(model, grid, variant):
+    """The core's values and gradients against the cut diagram (`BlockSweep`), with and
+    without the attitude loop, the isolator and the sensor noise."""
+    fields = _core_fields(variant)
+    old = TradeEvaluator(model, variant, fields, grid)
+    new = CoreTrades(model, variant, fields, grid)
+    assert new.output_names == old.output_names
+    for point in CORE_POINTS:
+        values = [point[BLOCK_FIELDS.index(f)] for f in fields]
+        r0, d0 = old(values)
+        r1, d1 = new(values)
+        assert np.max(np.abs(r1 / r0 - 1)) < 1e-9, point
+        assert np.max(np.abs(d1 - d0) / np.abs(d0).max(axis=0)) < 1e-9, point
+        assert new(values, gradient=False)[1] is None
+
+
+def test_core_trades_untied_sensor_noise(grid, cache):
+    """With its own sensor-noise corner the bandwidth moves the optical control only."""
+    options = SimulationOptions(integrated=IntegratedOptions(sensor_noise_corner_hz=40.0))
+    untied = build_model(DESIGN, CONSTANTS, options=options, cache_dir=cache)
+    old = TradeEvaluator(untied, VARIANT, BLOCK_FIELDS, grid)
+    new = CoreTrades(untied, VARIANT, BLOCK_FIELDS, grid)
+    r0, d0 = old([6.0, 80.0])
+    r1, d1 = new([6.0, 80.0])
+    assert np.max(np.abs(r1 / r0 - 1)) < 1e-9
+    assert np.max(np.abs(d1 - d0) / np.abs(d0).max(axis=0)) < 1e-9
+
+
+def test_core_gradients_equal_finite_differences(model, grid):
+    """Analytic d RMS / d field against central differences of engine analyses."""
+    new = CoreTrades(model, VARIANT, BLOCK_FIELDS, grid)
+    values = {"iso.corner_hz": 4.0, "oc.bandwidth_hz": 60.0, "sn.corner_hz": 60.0}
+    _, d = new([4.0, 60.0])
+    steps = [["iso.corner_hz"], ["oc.bandwidth_hz", "sn.corner_hz"]]  # sn follows the bandwidth
+    for k, moved in enumerate(steps):
+        h = 1e-4 * values[moved[0]]
+        rms = []
+        for s in (1, -1):
+            changed = {**values, **{p: values[p] + s * h for p in moved}}
+            diagram = _changed(model.variant(VARIANT), changed)
+            rms.append(analyze(diagram, grid, modal=False, check_stability=False).rms)
+        fd = (rms[0] - rms[1]) / (2 * h)
+        assert np.max(np.abs(d[:, k] - fd)) < 1e-4 * np.abs(fd).max(), BLOCK_FIELDS[k]
+
+
+def test_isoperformance_grid_core_equals_sweep(model, grid):
+    corners, bws = np.geomspace(1, 25, 3), np.geomspace(10, 200, 4)
+    core = isoperformance_grid(model, VARIANT, corners, bws, grid, method="core")
+    sweep = isoperformance_grid(model, VARIANT, corners, bws, grid, method="sweep")
+    assert core.rms.shape == (3, 4, 15) and core.d_rms.shape == (3, 4, 15, 2)
+    assert np.max(np.abs(core.rms / sweep.rms - 1)) < 1e-9
+    scale = np.abs(sweep.d_rms).max(axis=(0, 1, 2))
+    assert np.max(np.abs(core.d_rms - sweep.d_rms) / scale) < 1e-9
+    auto = isoperformance_grid(model, VARIANT, corners, bws, grid)
+    np.testing.assert_array_equal(auto.rms, core.rms)
+
+
+def test_core_trades_bad_input(model, grid):
+    assert isinstance(trade_evaluator(model, VARIANT, BLOCK_FIELDS, grid), CoreTrades)
+    assert not core_applies(model, VARIANT, ["isolator_damping"])
+    with pytest.raises(DesignError, match="isolator_corner_hz.*'iso'"):
+        CoreTrades(model, "CL_ACS_SN_OC", ["isolator_corner_hz"], grid)
+    with pytest.raises(DesignError, match="'isolator_damping' is not a core trade"):
+        CoreTrades(model, VARIANT, ["isolator_damping"], grid)
+    with pytest.raises(DesignError, match="method must be"):
+        isoperformance_grid(model, VARIANT, [1.0], [10.0], grid, method="fast")
