@@ -35,16 +35,22 @@ from collections.abc import Sequence
 import numpy as np
 
 from blocks.performance import trapezoid_weights
+from blocks.spectra import FunctionSpectrum
 from tpf_sci.design.vector import DesignError
 from tpf_sci.model.integrated import OUTPUTS
 from tpf_sci.model.variants import components_of
 from tpf_sci.studies.explore_core import CoreParts, core_parts
 from tpf_sci.wiring import BLOCKS
 
-__all__ = ["CORE_FIELDS", "CoreTrades", "core_applies"]
+__all__ = ["CORE_FIELDS", "NOISE_STEP", "CoreTrades", "core_applies"]
 
 #: The trade fields of `CoreTrades` and the block each needs in the variant.
 CORE_FIELDS = {"isolator_corner_hz": "iso", "oc_bandwidth_hz": "oc"}
+
+
+#: Relative step of the sensor noise's central difference in its corner (that of
+#: `blocks.block.SourceBlock.spectrum_derivative`, which `TradeEvaluator` uses).
+NOISE_STEP = 1e-6
 
 
 def core_applies(model, variant: str, fields: Sequence[str]) -> bool:
@@ -94,10 +100,15 @@ class CoreTrades:
         self._oc = full.block("oc") if "oc" in enabled else None
         self._sn = full.block("sn") if "sn" in enabled else None
         self._tied = model.options.integrated.sensor_noise_corner_hz is None
+        if self._sn is not None:
+            self._sn.spectrum(f_hz)  # checked once (positive semidefinite, finite)
         self.parts: CoreParts = core_parts(
             full, f_hz, full.block("rwa").spectrum(f_hz), "acs" in enabled
         )
         self.output_names = tuple(OUTPUTS)
+        p = self.parts
+        loop = (None, None) if p.K is None else (p.K @ p.Pt @ p.E, p.K @ p.Pt @ p.D)
+        self._loop = (p.Pc @ p.D, p.Pc @ p.E, *loop)
         self.nominal = {
             "isolator_corner_hz": full.block("iso").parameters["corner_hz"],
             "oc_bandwidth_hz": full.block("oc").parameters["bandwidth_hz"],
@@ -109,31 +120,25 @@ class CoreTrades:
         or ``gradient``), per Hz and per Hz^2."""
         p = self.parts
         if self._iso is None:
-            W = p.transfer(None)[0]
-            return p.output_psd(W), None
+            return p.output_psd(p.transfer(None)[0]), None
         iso = self._iso.with_parameters(corner_hz=float(corner_hz))
         h = iso.scalar_response(self.f_hz)
         hh = h[:, None, None]
-        if p.K is None:
-            W, dW = hh * p.D[None], p.D[None]
-        else:
-            KP = p.K @ p.Pt
-            N = KP @ p.E
-            A = np.eye(3)[None] - hh * N
-            X = np.linalg.solve(A, KP @ p.D)
-            EX = p.E[None] @ X
-            W = hh * (p.D[None] + hh * EX)
-            if gradient:
-                dX = np.linalg.solve(A, N @ X)
-                dW = p.D[None] + 2 * hh * EX + hh**2 * (p.E[None] @ dX)
-        Y = p.Pc @ W
+        PcD, PcE, N, KPD = self._loop
+        if N is None:  # no attitude loop: W = h D
+            Y, dY = hh * PcD, PcD
+        else:  # Pc W = h Pc D + h^2 Pc E X, (I - h N) X = K Pt D
+            A_inv = np.linalg.inv(np.eye(3)[None] - hh * N)
+            X = A_inv @ KPD
+            Y = hh * (PcD + hh * (PcE @ X))
+            if gradient:  # dX/dh = (I - h N)^-1 N X
+                dY = PcD + PcE @ (2 * hh * X + hh**2 * (A_inv @ (N @ X)))
         YS = Y @ p.S
         psd = np.sum(YS * np.conj(Y), axis=2).real
         if not gradient:
             return psd, None
         dh = iso.response_derivative(self.f_hz, "corner_hz")[:, 0, 0]
-        dY = p.Pc @ dW
-        d_psd = 2 * (np.sum((dY @ p.S) * np.conj(Y), axis=2) * dh[:, None]).real
+        d_psd = 2 * (np.sum(np.conj(YS) * dY, axis=2) * dh[:, None]).real
         return psd, d_psd
 
     def outer(self, bandwidth_hz: float, gradient: bool = True):
@@ -151,13 +156,26 @@ class CoreTrades:
                 dg = 2 * (np.conj(h) * dh).real
         Sn, dSn = np.zeros((nf, ny)), np.zeros((nf, ny))
         if self._sn is not None:
-            sn = self._sn.with_parameters(corner_hz=float(bandwidth_hz)) if self._tied else self._sn
-            Sn = np.einsum("fii->fi", sn.spectrum(self.f_hz)).real
+            corner = float(bandwidth_hz) if self._tied else self._sn.parameters["corner_hz"]
+            Sn = self._noise(corner)
             if gradient and self._tied:
-                dSn = np.einsum("fii->fi", sn.spectrum_derivative(self.f_hz, "corner_hz")).real
+                step = NOISE_STEP * abs(corner)
+                dSn = (self._noise(corner + step) - self._noise(corner - step)) / (2 * step)
         if not gradient:
             return g, None, Sn, None
         return g, dg, Sn, dSn
+
+    def _noise(self, corner_hz: float) -> np.ndarray:
+        """The sensor noise's auto-PSDs ``(nf, 15)`` at a corner: its spectrum function without
+        the positive-semidefinite check of every matrix (the noise is diagonal and >= 0; the
+        nominal spectrum is checked once at construction)."""
+        spectrum = self._sn.with_parameters(corner_hz=corner_hz).spectrum
+        S = (
+            spectrum.func(self.f_hz)
+            if isinstance(spectrum, FunctionSpectrum)
+            else spectrum(self.f_hz)
+        )
+        return np.einsum("fii->fi", S).real
 
     # ------------------------------------------------------------------------ evaluation
     def __call__(self, values: Sequence[float], gradient: bool = True):
