@@ -35,6 +35,7 @@ from tpf_sci.model.simulation import build_model, run_simulation
 from tpf_sci.studies.trades import (
     CoreTrades,
     TradeEvaluator,
+    follow_contour,
     reanalysis_basis,
     reduced_modes,
     scaled,
@@ -165,6 +166,22 @@ def iso_grid(model, m: int, sample: int) -> None:
         f"(grid), {c_old / c_pt:.0f}x (one point)"
     )
     print(f"max relative difference: RMS {err_rms:.1e}, gradient {err_d:.1e}")
+    k = core.output_names.index("OPD13")
+    level = float(np.sqrt(rms[..., k].min() * rms[..., k].max()))
+    calls = []
+
+    def counted(values, gradient=True):
+        calls.append(1)
+        return core(values, gradient)
+
+    counted.output_names = core.output_names
+    start = [5.0, float(np.sqrt(10 * 200))]
+    bounds = [(1, 25), (10, 200)]
+    path, c_path, w_path = _timed(follow_contour, counted, "OPD13", level, start, bounds, 0.1, 60)
+    print(
+        f"OPD13 contour at {level:.3e}: {len(path.points)} points, {len(calls)} evaluations in "
+        f"{c_path:.1f} s CPU ({w_path:.1f} s wall), {c_path / len(calls):.3f} s CPU each"
+    )
 
 
 def modulus(model, n: int, ppb: float, out: str | None) -> None:
