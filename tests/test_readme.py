@@ -33,6 +33,7 @@ def test_readme_trades_example_runs():
     nominal = namespace["model"].solution.modes.frequencies_hz
     assert namespace["softer"].frequencies_hz[6] < nominal[6]
     assert namespace["study"].rms["rwa"]["exact"].shape == (2, 3)
+    assert namespace["contour_grid"].d_rms.shape == (5, 5, 15, 2)
 
 
 def test_readme_sources_example_runs():
