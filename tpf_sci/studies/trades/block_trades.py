@@ -6,6 +6,12 @@ Trade parameters are named by their `DesignVector` fields. ``oc_bandwidth_hz`` m
 control corner and, when the sensor-noise corner is tied to it (``IntegratedOptions.
 sensor_noise_corner_hz is None``, the thesis's choice), the sensor-noise corner too, exactly as a
 regenerated model would; its gradient is the sum of both partial derivatives.
+
+`TradeEvaluator` cuts the diagram at the swept blocks (`blocks.sweep.BlockSweep`: any block
+trade, added sources and filters included). The isolator corner and the optical-control
+bandwidth of the built-in model are cheaper on the explorer's core (`CoreTrades`, equal to
+rounding): `isoperformance_grid` uses it where it applies, and `trade_evaluator` picks it for
+`follow_contour`.
 """
 
 from __future__ import annotations
