@@ -207,6 +207,36 @@ class Block(ABC):
         minus = self.with_parameters(**{parameter: p - h}).response(f_hz)
         return (plus - minus) / (2 * h)
 
+    def contracted_response_derivative(
+        self, f_hz: np.ndarray, parameters: Sequence[str], left: np.ndarray, right: np.ndarray
+    ) -> np.ndarray:
+        """``Re sum_f sum_pq left[f, i, p] dH_pq(f) right[f, q, i]`` per parameter.
+
+        The RMS gradient (`blocks.sensitivity.rms_gradient`) needs a block's response
+        derivative ``dH`` only through this contraction. The default forms each ``dH`` by
+        `response_derivative`; a block whose derivative is structured (e.g. a modal plant)
+        overrides it to contract before forming ``dH``.
+
+        Parameters
+        ----------
+        f_hz : (nf,) frequencies, Hz
+        parameters : names of the block's parameters
+        left : (nf, n, n_out) complex
+            Rows to contract with the block's outputs (quadrature weights included).
+        right : (nf, n_in, n) complex
+            Columns to contract with the block's inputs.
+
+        Returns
+        -------
+        (n, len(parameters)) float, in the units of ``left``, ``right`` and the response per
+        parameter unit
+        """
+        out = np.empty((left.shape[1], len(parameters)))
+        for k, parameter in enumerate(parameters):
+            dH = self.response_derivative(f_hz, parameter)
+            out[:, k] = np.einsum("fip,fpq,fqi->i", left, dH, right, optimize=True).real
+        return out
+
     def __repr__(self) -> str:
         ins = ", ".join(f"{p.name}[{p.size}]" for p in self.inputs)
         outs = ", ".join(f"{p.name}[{p.size}]" for p in self.outputs)

@@ -12,6 +12,11 @@ composition, `blocks.frequency.compose`). Then ``dS_y = dT S T^H + T S dT^H`` (+
 source spectrum parameter, `SourceBlock.spectrum_derivative`), ``d var_i = integral Re dS_y,ii``
 on the same grid as the variance (so the gradient is that of the discretised RMS), and
 ``d rms_i = d var_i / (2 rms_i)``.
+
+For block parameters `rms_gradient` never needs ``dH_b`` itself, only its contraction
+``d var_i = 2 Re sum_f w_f sum_pq (T_b)_ip dH_pq (U_b S T^H)_qi`` (``w_f`` the quadrature weights),
+which a block provides by `Block.contracted_response_derivative` (all its parameters at once:
+a modal plant contracts in modal coordinates before forming any ``dH``).
 """
 
 from __future__ import annotations
@@ -130,10 +135,20 @@ def rms_gradient(
     if grid is None:
         grid = frequency_grid(diagram, input_spectra=input_spectra)
     f = grid.f_hz if isinstance(grid, FrequencyGrid) else FrequencyGrid.from_array(grid).f_hz
-    directions = [{block.name: _derivative(block, param)} for block, param in refs]
-    out_names, variance, dvar = _variance_derivatives(
-        diagram, f, groups, outputs, directions, memory_bytes
+    sources = [k for k, (block, _) in enumerate(refs) if block.is_source]
+    directions = [{refs[k][0].name: _derivative(*refs[k])} for k in sources]
+    contracted: dict[str, list[str]] = {}
+    for block, param in refs:
+        if not block.is_source and param not in contracted.setdefault(block.name, []):
+            contracted[block.name].append(param)
+    out_names, variance, dvar_src, dvar_blk = _variance_derivatives(
+        diagram, f, groups, outputs, directions, memory_bytes, contracted
     )
+    dvar = np.zeros((len(out_names), len(refs)))
+    dvar[:, sources] = dvar_src
+    for k, (block, param) in enumerate(refs):
+        if not block.is_source:
+            dvar[:, k] = dvar_blk[block.name][:, contracted[block.name].index(param)]
     rms = np.sqrt(variance)
     zero = rms == 0
     if np.any(zero & np.any(dvar != 0, axis=1)):
@@ -200,6 +215,7 @@ def directional_rms_gradient(
     directions: Sequence[Mapping[str, ResponseDerivative]],
     outputs: Sequence[str] | None = None,
     memory_bytes: float = DEFAULT_MEMORY_BYTES,
+    input_spectra: Mapping[str, Spectrum] | None = None,
 ) -> tuple[tuple[str, ...], np.ndarray, np.ndarray, np.ndarray]:
     """``(output_names, rms, d_variance, d_rms)`` along each direction, ``(ny, n_dir)``.
 
@@ -215,13 +231,14 @@ def directional_rms_gradient(
     grid : FrequencyGrid or array, Hz (held fixed)
     directions : sequence of mappings ``block name -> ResponseDerivative``
     outputs : exported outputs (default all)
+    input_spectra : as in `blocks.performance.analyze`
     """
     f = grid.f_hz if isinstance(grid, FrequencyGrid) else np.asarray(grid, float)
-    groups, _ = stochastic_groups(diagram)
+    groups, _ = stochastic_groups(diagram, input_spectra)
     reject_lines(groups, f"gradient of {diagram.name}")
     if not groups:
         raise PerformanceError(f"{diagram.name}: no stochastic input")
-    out_names, variance, dvar = _variance_derivatives(
+    out_names, variance, dvar, _ = _variance_derivatives(
         diagram, f, groups, outputs, directions, memory_bytes
     )
     rms = np.sqrt(variance)
@@ -244,17 +261,23 @@ def _variance_derivatives(
     outputs: Sequence[str] | None,
     directions: Sequence[Mapping[str, ResponseDerivative]],
     memory_bytes: float,
-) -> tuple[list[str], np.ndarray, np.ndarray]:
-    """Output names, variance ``(ny,)`` and d variance along each direction ``(ny, n_dir)``.
+    contracted: Mapping[str, Sequence[str]] | None = None,
+) -> tuple[list[str], np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+    """Output names, variance ``(ny,)``, d variance along each direction ``(ny, n_dir)`` and
+    per block of ``contracted`` (block name -> its parameters) ``(ny, n_par)``.
 
     A direction maps block names to derivatives: of the response for ordinary blocks
     (``dT = T_b dH U_b``, ``d var = 2 Re diag(dT S T^H)``), of the spectrum for sources
-    (``d var = Re diag(T dS T^H)``).
+    (``d var = Re diag(T dS T^H)``). A contracted block's parameters go through
+    `Block.contracted_response_derivative` with ``left = w T_b`` and ``right = U_b S T^H``.
     """
-    for name in {b for d in directions for b in d}:
+    contracted = dict(contracted or {})
+    for name in {b for d in directions for b in d} | set(contracted):
         diagram.block(name)
     perturbed = list(
-        dict.fromkeys(b for d in directions for b in d if not diagram.block(b).is_source)
+        dict.fromkeys(
+            [b for d in directions for b in d if not diagram.block(b).is_source] + list(contracted)
+        )
     )
     plan = compile_diagram(diagram)
     outs, out_names = output_signals(diagram, outputs)
@@ -268,6 +291,7 @@ def _variance_derivatives(
     weights = trapezoid_weights(f)
     variance = np.zeros(len(outs))
     dvar = np.zeros((len(outs), len(directions)))
+    dvar_blk = {name: np.zeros((len(outs), len(p))) for name, p in contracted.items()}
     for sl in chunks(f.size, chunk_size(plan, len(columns), memory_bytes)):
         fc, w = f[sl], weights[sl]
         Y, U = compose(plan, fc, columns, outs, record_inputs=perturbed)
@@ -289,4 +313,12 @@ def _variance_derivatives(
                 for S, s in zip(S_list, slices, strict=True)
             )
             dvar[:, k] += w @ d
-    return out_names, variance, dvar
+        for name, params in contracted.items():
+            right = sum(
+                U[name][:, :, s] @ (S @ np.conj(np.swapaxes(T[:, :, s], 1, 2)))
+                for S, s in zip(S_list, slices, strict=True)
+            )
+            left = w[:, None, None] * Y[:, :, inj[name]]
+            block = diagram.block(name)
+            dvar_blk[name] += 2 * block.contracted_response_derivative(fc, params, left, right)
+    return out_names, variance, dvar, dvar_blk

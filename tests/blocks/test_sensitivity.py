@@ -9,7 +9,11 @@ from _synthetic import flexible_loop
 from blocks import WhiteSpectrum
 from blocks.errors import PerformanceError
 from blocks.freqgrid import frequency_grid
-from blocks.sensitivity import finite_difference_gradient, rms_gradient
+from blocks.sensitivity import (
+    directional_rms_gradient,
+    finite_difference_gradient,
+    rms_gradient,
+)
 
 WHITE = {"iso.u": WhiteSpectrum([1.0, 2.0, 1.0, 0.5, 0.5, 0.3])}
 BLOCK_PARAMETERS = [
@@ -51,6 +55,26 @@ def test_source_parameter_gradients_match_finite_differences(model):
     assert rel_error(analytic.d_rms, fd.d_rms) < 1e-5
     # variance is quadratic in the level: d var / d level = 2 var / level at level 1
     np.testing.assert_allclose(analytic.d_variance[:, 0], 2 * analytic.rms**2, rtol=1e-8)
+
+
+def test_contracted_block_derivatives_match_the_full_response_derivatives(model):
+    """rms_gradient contracts each block's dH with the adjoint
+    (Block.contracted_response_derivative); the directional path forms dT = T_b dH U_b in full:
+    the two agree to rounding, column by column, also with parameters repeated and interleaved
+    across blocks."""
+    d, grid = model
+    params = ["plant.zeta", "iso.damping", "acs.bandwidth_hz", "plant.zeta", "iso.corner_hz"]
+    contracted = rms_gradient(d, params, grid, WHITE)
+    directions = []
+    for ref in params:
+        name, param = ref.split(".")
+        block = d.block(name)
+        directions.append({name: lambda f, b=block, p=param: b.response_derivative(f, p)})
+    _, rms, dvar, _ = directional_rms_gradient(d, grid, directions, input_spectra=WHITE)
+    assert np.all(dvar != 0)
+    np.testing.assert_allclose(contracted.rms, rms, rtol=1e-13)
+    np.testing.assert_allclose(contracted.d_variance, dvar, rtol=1e-10, atol=0)
+    np.testing.assert_array_equal(contracted.d_variance[:, 0], contracted.d_variance[:, 3])
 
 
 def test_mixed_inputs_chain_rule(model):

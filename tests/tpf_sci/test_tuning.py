@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from blocks.performance import analyze
-from blocks.sensitivity import rms_gradient
+from blocks.sensitivity import directional_rms_gradient, rms_gradient
 from models.structure import solve_modes
 from tpf_sci.design.vector import ConstantsVector, DesignVector
 from tpf_sci.model.integrated import select_variant
@@ -106,6 +106,55 @@ def test_rms_gradient_through_the_diagram(model, nodes):
             rms.append(analyze(d, model.grid, modal=False).rms)
         fd = (rms[0] - rms[1]) / 2e-3
         np.testing.assert_allclose(g.d_rms[:, k], fd, rtol=1e-4, atol=1e-6 * np.abs(fd).max())
+
+
+@pytest.fixture(scope="module")
+def closed_loop(model, nodes):
+    """The tuned plant (masses at 4 candidates, 4 at zero) in the closed loops of the tuning."""
+    masses = np.zeros(8)
+    masses[[0, 3, 5, 6]] = [2.0, 0.5, 3.0, 1.0]
+    tuned = TunedModalPlant(model.full.block("plant"), nodes[:8], masses)
+    full = model.full.copy()
+    full.replace(tuned)
+    return tuned, select_variant(full, "CL_ISO_ACS_SN_OC")
+
+
+def test_contracted_mass_gradient_matches_the_full_derivative_path(model, closed_loop):
+    """The modal contraction (TunedModalPlant.contracted_response_derivative, used by
+    rms_gradient) against the full dH = response_derivative path composed in
+    directional_rms_gradient: the same derivative by two computations, equal to rounding for
+    every mass and output (a wrong sign or index in any term would show at O(1))."""
+    tuned, diagram = closed_loop
+    params = [f"plant.mass_{k}" for k in range(8)]
+    g = rms_gradient(diagram, params, model.grid)
+    directions = [
+        {"plant": lambda f, p=p: tuned.response_derivative(f, p.split(".")[1])} for p in params
+    ]
+    _, rms, dvar, _ = directional_rms_gradient(diagram, model.grid, directions)
+    np.testing.assert_allclose(g.rms, rms, rtol=1e-13)
+    scale = np.abs(dvar).max(axis=1, keepdims=True)
+    assert np.all(scale > 0)
+    assert np.max(np.abs(g.d_variance - dvar) / scale) < 1e-12
+
+
+def test_contracted_mass_gradient_matches_central_differences(model, closed_loop):
+    """d rms / d mass against central differences of the RMS on the same grid: relative
+    error below 1e-7 of each output's largest derivative (step 1e-3 kg; measured 3e-9)."""
+    tuned, diagram = closed_loop
+    ks = (0, 3, 5)
+    g = rms_gradient(diagram, [f"plant.mass_{k}" for k in ks], model.grid)
+    fd = np.empty_like(g.d_rms)
+    for c, k in enumerate(ks):
+        rms = []
+        for step in (1e-3, -1e-3):
+            masses = tuned.masses
+            masses[k] += step
+            d = diagram.copy()
+            d.replace(TunedModalPlant(tuned.nominal, tuned.nodes, masses))
+            rms.append(analyze(d, model.grid, modal=False).rms)
+        fd[:, c] = (rms[0] - rms[1]) / 2e-3
+    scale = np.abs(fd).max(axis=1, keepdims=True)
+    assert np.max(np.abs(g.d_rms - fd) / scale) < 1e-7
 
 
 def test_tuning_improves_the_objective_within_the_budget(model, nodes):

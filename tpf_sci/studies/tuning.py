@@ -146,24 +146,36 @@ class TunedModalPlant(Block):
     def _response(self, f: np.ndarray) -> np.ndarray:
         return np.einsum("ik,fk,kj->fij", self.C_modes, self._g(f), self.B_modes, optimize=True)
 
-    def response_derivative(self, f_hz: np.ndarray, parameter: str) -> np.ndarray:
-        """Analytic derivative of the response with respect to ``mass_<k>``, per kg."""
+    def _mass_index(self, parameter: str) -> int:
         if parameter not in self._parameters:
             raise BlockError(f"block {self.name!r} has no parameter {parameter!r}")
-        f = check_frequencies(f_hz)
-        G = self.G[int(parameter.split("_")[1])]
-        V, lam = self.V, self.lam
-        R, F = np.flatnonzero(self.rigid), np.flatnonzero(~self.rigid)
-        W = V.T @ G @ V
+        return int(parameter.split("_")[1])
+
+    def _eigenvector_weights(self) -> np.ndarray:
+        """``K`` ``(n, n_flex)`` with ``dV = V (W[:, F] * K)`` for ``W = V^T dM V``.
+
+        Modal expansion of the eigenvector derivative (stiffness fixed, mass changed by
+        ``dM``): ``lambda_k / (lambda_m - lambda_k)`` between flexible modes, ``-1/2`` on the
+        diagonal (M-normalisation kept), ``-1`` from the rigid modes.
+        """
+        lam, F = self.lam, np.flatnonzero(~self.rigid)
         gap = lam[F][:, None] - lam[F][None, :]
         np.fill_diagonal(gap, 1.0)
         if np.any(np.abs(gap) < REPEATED_TOL * np.abs(lam[F][None, :])):
             raise TuningError("repeated flexible modes: the mass derivative is not defined")
-        coef = np.zeros((lam.size, F.size))
-        coef[np.ix_(F, np.arange(F.size))] = lam[F][None, :] * W[np.ix_(F, F)] / gap
-        coef[F, np.arange(F.size)] = -0.5 * np.diag(W)[F]
-        coef[np.ix_(R, np.arange(F.size))] = -W[np.ix_(R, F)]
-        dV = V @ coef
+        K = np.full((lam.size, F.size), -1.0)
+        K[F] = lam[F][None, :] / gap
+        K[F, np.arange(F.size)] = -0.5
+        return K
+
+    def response_derivative(self, f_hz: np.ndarray, parameter: str) -> np.ndarray:
+        """Analytic derivative of the response with respect to ``mass_<k>``, per kg."""
+        G = self.G[self._mass_index(parameter)]
+        f = check_frequencies(f_hz)
+        V, lam = self.V, self.lam
+        R, F = np.flatnonzero(self.rigid), np.flatnonzero(~self.rigid)
+        W = V.T @ G @ V
+        dV = V @ (W[:, F] * self._eigenvector_weights())
         dlam = -lam[F] * np.diag(W)[F]
         C0, B0 = self.C0, self.B0
         g = self._g(f)
@@ -184,6 +196,61 @@ class TunedModalPlant(Block):
             rigid = C0[:, R] @ dP @ B0[R]
             dH += rigid[None] * (-1.0 / (2 * np.pi * f) ** 2)[:, None, None]
         return dH
+
+    def contracted_response_derivative(
+        self, f_hz: np.ndarray, parameters: Sequence[str], left: np.ndarray, right: np.ndarray
+    ) -> np.ndarray:
+        """``Re sum_f sum_pq left[f, i, p] dH_pq(f) right[f, q, i]`` for masses, without ``dH``.
+
+        The eigenvector terms of ``dH`` (``C0 dV g V^T B0 + C0 V g dV^T B0``, ``dV = V coef``)
+        contract to ``sum_mk coef_mk Z_mk`` with ``Z_mk = sum_pq (C_pm B_kq + B_mq C_pk) E_pqk``
+        (``C``, ``B`` the real modal output and input matrices) and
+        ``E_pqk = Re sum_f left_p right_q g_k``: one real matrix product over the grid of size
+        ``(n_out n_in) x n_freq x n_modes`` per row ``i``, shared by every mass. A mass then
+        costs ``O(3 n_modes^2)``: ``coef = W[:, F] * K`` with the rank-3
+        ``W = (Phi_j V)^T (Phi_j V)``. The eigenvalue term needs ``sum_f a_k (dg_k / d lambda_k)
+        b_k`` per mode (``a = left C``, ``b = B right``), the rigid-body projector term one
+        ``(n_rigid, n_rigid)`` matrix per row. See `blocks.Block.contracted_response_derivative`.
+        """
+        idx = [self._mass_index(p) for p in parameters]
+        f = check_frequencies(f_hz)
+        R, F = np.flatnonzero(self.rigid), np.flatnonzero(~self.rigid)
+        C, B = self.C_modes, self.B_modes
+        CF, BF = C[:, F], B[F]
+        gF = self._g(f)[:, F]
+        w = 2 * np.pi * f
+        dg_dlam = -(gF**2) * (1.0 + 1j * w[:, None] * self.zeta[F] / self.omega[F])
+        g_stack = np.concatenate([gF.real, gF.imag])
+        a, b = left @ C, np.swapaxes(B @ right, 1, 2)
+        n_rows, n_out, n_in = left.shape[1], left.shape[2], right.shape[1]
+        K = self._eigenvector_weights()
+        P = np.stack([self.rows[j] @ self.V for j in idx])  # (n_par, 3, n)
+        dlam = -self.lam[F] * np.sum(P[:, :, F] ** 2, axis=1)
+        P = P.reshape(3 * len(idx), -1)
+        out = np.empty((n_rows, len(idx)))
+        for i in range(n_rows):
+            x = (left[:, i, :, None] * right[:, None, :, i]).reshape(f.size, n_out * n_in)
+            E = (np.concatenate([x.real, -x.imag]).T @ g_stack).reshape(n_out, n_in, F.size)
+            Z = C.T @ np.einsum("pqk,kq->pk", E, BF) + B @ np.einsum("pqk,pk->qk", E, CF)
+            eig = np.sum((P @ (K * Z)) * P[:, F], axis=1).reshape(len(idx), 3).sum(axis=1)
+            h = np.sum(a[:, i, F] * dg_dlam * b[:, i, F], axis=0).real
+            out[i] = eig + dlam @ h
+        if R.size:
+            out += self._contracted_rigid(idx, f, left, right)
+        return out
+
+    def _contracted_rigid(
+        self, idx: Sequence[int], f: np.ndarray, left: np.ndarray, right: np.ndarray
+    ) -> np.ndarray:
+        """Rigid-body projector term of the contraction, ``(n_rows, n_par)``: the response
+        ``-C0_R M_RR^-1 B0_R / w^2`` changes by ``dM_RR^-1 = -M_RR^-1 G_RR M_RR^-1``."""
+        R = np.flatnonzero(self.rigid)
+        lr = left @ self.C0[:, R]
+        rr = np.swapaxes(self.B0[R] @ right, 1, 2)
+        Zr = np.einsum("f,fim,fin->imn", -1.0 / (2 * np.pi * f) ** 2, lr, rr).real
+        Minv = scipy.linalg.inv(self.M[np.ix_(R, R)])
+        dP = np.stack([-Minv @ self.G[j][np.ix_(R, R)] @ Minv for j in idx])
+        return np.einsum("jmn,imn->ij", dP, Zr)
 
     def _realization(self) -> tuple[np.ndarray, ...]:
         n = self.omega.size
