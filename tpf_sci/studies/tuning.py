@@ -109,6 +109,7 @@ class TunedModalPlant(Block):
         V[:, F] = basis @ Z
         lam[F] = w
         self.M, self.V, self.lam = M, V, lam
+        self._weights: np.ndarray | None = None
         self.omega = np.sqrt(np.maximum(lam, 0.0))
         self.C_modes = self.C0 @ V
         self.B_modes = V.T @ self.B0
@@ -158,6 +159,8 @@ class TunedModalPlant(Block):
         ``dM``): ``lambda_k / (lambda_m - lambda_k)`` between flexible modes, ``-1/2`` on the
         diagonal (M-normalisation kept), ``-1`` from the rigid modes.
         """
+        if self._weights is not None:
+            return self._weights
         lam, F = self.lam, np.flatnonzero(~self.rigid)
         gap = lam[F][:, None] - lam[F][None, :]
         np.fill_diagonal(gap, 1.0)
@@ -166,6 +169,7 @@ class TunedModalPlant(Block):
         K = np.full((lam.size, F.size), -1.0)
         K[F] = lam[F][None, :] / gap
         K[F, np.arange(F.size)] = -0.5
+        self._weights = K
         return K
 
     def response_derivative(self, f_hz: np.ndarray, parameter: str) -> np.ndarray:
@@ -221,8 +225,9 @@ class TunedModalPlant(Block):
         w = 2 * np.pi * f
         dg_dlam = -(gF**2) * (1.0 + 1j * w[:, None] * self.zeta[F] / self.omega[F])
         g_stack = np.concatenate([gF.real, gF.imag])
-        a, b = left @ C, np.swapaxes(B @ right, 1, 2)
         n_rows, n_out, n_in = left.shape[1], left.shape[2], right.shape[1]
+        a = _real_product(left.reshape(-1, n_out), CF).reshape(f.size, n_rows, F.size)
+        b = np.swapaxes(BF @ right, 1, 2)
         K = self._eigenvector_weights()
         P = np.stack([self.rows[j] @ self.V for j in idx])  # (n_par, 3, n)
         dlam = -self.lam[F] * np.sum(P[:, :, F] ** 2, axis=1)
@@ -233,7 +238,7 @@ class TunedModalPlant(Block):
             E = (np.concatenate([x.real, -x.imag]).T @ g_stack).reshape(n_out, n_in, F.size)
             Z = C.T @ np.einsum("pqk,kq->pk", E, BF) + B @ np.einsum("pqk,pk->qk", E, CF)
             eig = np.sum((P @ (K * Z)) * P[:, F], axis=1).reshape(len(idx), 3).sum(axis=1)
-            h = np.sum(a[:, i, F] * dg_dlam * b[:, i, F], axis=0).real
+            h = np.sum(a[:, i] * dg_dlam * b[:, i], axis=0).real
             out[i] = eig + dlam @ h
         if R.size:
             out += self._contracted_rigid(idx, f, left, right)
@@ -263,6 +268,11 @@ class TunedModalPlant(Block):
         B = np.vstack([np.zeros((n, self.n_inputs)), self.B_modes])
         C = np.hstack([self.C_modes, np.zeros((self.n_outputs, n))])
         return A, B, C, np.zeros((self.n_outputs, self.n_inputs))
+
+
+def _real_product(X: np.ndarray, A: np.ndarray) -> np.ndarray:
+    """``X @ A`` for complex ``X`` and real ``A`` in real arithmetic (half the work)."""
+    return np.ascontiguousarray(X.real) @ A + 1j * (np.ascontiguousarray(X.imag) @ A)
 
 
 def _check_start(x0: Sequence[float], n: int) -> np.ndarray:
