@@ -11,10 +11,13 @@ frequency (the null space of ``Omega^2`` does not move); modal damping ``zeta`` 
 `TunedModalPlant` is that plant as a block whose parameters are the masses ``mass_<k>``; its
 analytic response derivative (eigenvalue derivative ``d lambda_i = -lambda_i v_i^T G v_i``, the
 modal expansion of the eigenvector derivative, and the derivative of the rigid-body projector)
-makes `blocks.sensitivity.rms_gradient` exact on the fixed grid. `tune_masses` minimises
-``J(m) = sum_o w_o rms_o(m) / rms_o(0)`` subject to ``0 <= m_k`` and ``sum m_k <= total`` with
-SLSQP. Held fixed (documented choices): the frequency grid, the ACS gains (the first flexible
-frequency barely moves) and the Cmatrix (optics do not depend on the added masses).
+makes `blocks.sensitivity.rms_gradient` exact on the fixed grid. That gradient never forms the
+derivative per mass: `TunedModalPlant.contracted_response_derivative` contracts it with the
+adjoint in modal coordinates (one product over the grid shared by all masses). `tune_masses`
+minimises ``J(m) = sum_o w_o rms_o(m) / rms_o(0)`` subject to ``0 <= m_k`` and
+``sum m_k <= total`` with SLSQP. Held fixed (documented choices): the frequency grid, the ACS
+gains (the first flexible frequency barely moves) and the Cmatrix (optics do not depend on the
+added masses).
 """
 
 from __future__ import annotations
