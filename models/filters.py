@@ -88,7 +88,10 @@ def sensor_noise_psd(f_hz: np.ndarray, rms: np.ndarray, corner_hz: float) -> np.
     a = TWO_PI * corner_hz
     w = TWO_PI * np.asarray(f_hz)
     levels = 4.0 * np.asarray(rms) ** 2 * a / (w[:, None] ** 2 + a**2)
-    return np.einsum("fi,ij->fij", levels, np.eye(len(rms))).astype(complex)
+    S = np.zeros((w.size, levels.shape[1], levels.shape[1]), dtype=complex)
+    i = np.arange(levels.shape[1])
+    S[:, i, i] = levels
+    return S
 
 
 def sensor_noise(

@@ -344,9 +344,11 @@ def sensor_noise_levels(constants: ConstantsVector) -> np.ndarray:
 def band_limited(source: SourceBlock, f_max_hz: float) -> SourceBlock:
     """The source with its spectrum set to zero above ``f_max_hz`` (a breakpoint of the grid)."""
     spectrum = source.spectrum
+    # the wrapper checks the PSD matrices: a function spectrum inside is evaluated unchecked
+    inner = spectrum.func if isinstance(spectrum, FunctionSpectrum) else spectrum
 
     def limited(f: np.ndarray) -> np.ndarray:
-        return spectrum(f) * (f <= f_max_hz)[:, None, None]
+        return inner(f) * (f <= f_max_hz)[:, None, None]
 
     lo, hi = spectrum.band
     breaks = [b for b in spectrum.breakpoints if b < f_max_hz] + [f_max_hz]

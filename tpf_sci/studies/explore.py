@@ -60,6 +60,7 @@ import numpy as np
 from blocks.freqgrid import FrequencyGrid, grid_plan
 from blocks.performance import trapezoid_weights
 from blocks.spectra import FunctionSpectrum, Spectrum
+from models.structure.modal_sum import modal_sum
 from tpf_sci.design.validity import RANGES, ValidityError, relation_warnings
 from tpf_sci.design.vector import ConstantsVector, DesignError, DesignVector
 from tpf_sci.model.integrated import OUTPUTS, components_of
@@ -68,7 +69,6 @@ from tpf_sci.studies.explore_core import (
     LoopForm,
     core_parts,
     group_rows,
-    plant_rows,
     unstable_poles,
 )
 from tpf_sci.studies.trades.fe import (
@@ -631,7 +631,7 @@ class Explorer:
         last two outputs."""
         if o not in self._groups:
             groups, R = group_rows(full, o, ("node", "axis"))
-            P = plant_rows(parts.omega, parts.zeta, R, self.f_hz)
+            P = modal_sum(parts.omega, parts.zeta, R, self.f_hz)
             while len(self._groups) >= 2:
                 self._groups.pop(next(iter(self._groups)))
             self._groups[o] = (groups, P.reshape(self.f_hz.size, len(groups), 6))

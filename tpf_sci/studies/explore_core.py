@@ -14,9 +14,10 @@ disturbance PSD (6 x 6), the isolator's output is ``v = W d`` and::
 the auto-PSD of the Cmatrix outputs, as `blocks.performance.analyze` composes it. ``P_c`` and
 ``P_t`` are ``sum_k r_k g_k(f)``: real residues ``r_k`` (the Cmatrix-folded output rows of mode
 ``k`` times its input row, fixed per structure) and the modal terms
-``g_k = 1 / (w_k^2 - w^2 + 2 i zeta w_k w)``, computed a chunk of frequencies at a time and
-multiplied at once (one real GEMM per chunk, `plant_rows`). Only they depend on the modal
-damping and the structure; the isolator changes ``h`` only.
+``g_k = 1 / (w_k^2 - w^2 + 2 i zeta w_k w)``, summed a chunk of frequencies at a time with the
+modes far from the chunk by their series (`models.structure.modal_sum.modal_sum`, exact to
+rounding). Only they depend on the modal damping and the structure; the isolator changes ``h``
+only.
 
 Stability: the loop closes through the isolator, the plant and the ACS, all stable by
 themselves except for the plant's rigid-body modes (poles at 0). The closed loop's poles in the
@@ -38,57 +39,22 @@ from dataclasses import dataclass
 import numpy as np
 
 from blocks.diagram import Diagram
+from models.structure.modal_sum import modal_sum
 from tpf_sci.design.vector import DesignError
 
 __all__ = [
-    "CHUNK",
     "MAX_PHASE_STEP",
     "CoreParts",
     "LoopForm",
     "core_parts",
     "group_rows",
-    "plant_rows",
     "unstable_poles",
 ]
 
-#: Frequencies per chunk of the modal product (its modal terms stay in cache).
-CHUNK = 512
 #: Largest phase turn of the return difference between neighbouring points, rad.
 MAX_PHASE_STEP = np.pi / 4
 #: Bisection rounds of the phase refinement, and extra points below the grid.
 REFINE_ROUNDS, LOW_DECADES, LOW_POINTS = 12, 3.0, 60
-
-
-def plant_rows(omega: np.ndarray, zeta: np.ndarray, R: np.ndarray, f_hz: np.ndarray) -> np.ndarray:
-    """``sum_k R[:, k] g_k(f)`` with the modal terms ``g_k = 1 / (w_k^2 - w^2 + 2 i zeta_k w_k
-    w)`` (`models.structure.modal.modal_transfer`'s formula), a chunk of `CHUNK` frequencies at
-    a time (two real GEMMs per chunk).
-
-    Parameters
-    ----------
-    omega, zeta : (n_modes,) natural frequencies (rad/s) and damping ratios
-    R : (n_rows, n_modes) real residues (output row times input row of each mode)
-    f_hz : (nf,) frequencies, Hz
-
-    Returns
-    -------
-    complex ndarray (nf, n_rows), in the units of ``R`` per (rad/s)^2
-    """
-    out = np.empty((f_hz.size, R.shape[0]), dtype=complex)
-    wk2 = (omega**2)[:, None]
-    c = (-2 * zeta * omega)[:, None]
-    for start in range(0, f_hz.size, CHUNK):
-        w = 2 * np.pi * f_hz[start : start + CHUNK]
-        a = wk2 - w**2
-        b = c * w
-        scale = a * a
-        scale += b * b
-        np.reciprocal(scale, out=scale)
-        a *= scale
-        b *= scale
-        out.real[start : start + CHUNK] = (R @ a).T
-        out.imag[start : start + CHUNK] = (R @ b).T
-    return out
 
 
 @dataclass(frozen=True)
@@ -143,7 +109,7 @@ class CoreParts:
     def return_difference_at(self, f_hz: np.ndarray, iso) -> np.ndarray:
         """``F`` at any frequencies (the modal sum evaluated there), ``iso`` None: bypassed."""
         R = (self.Ct[:, None, :] * self.B.T[None]).reshape(-1, self.omega.size)
-        Pt = plant_rows(self.omega, self.zeta, R, f_hz).reshape(f_hz.size, 3, 6)
+        Pt = modal_sum(self.omega, self.zeta, R, f_hz).reshape(f_hz.size, 3, 6)
         h = np.ones(f_hz.size) if iso is None else iso.scalar_response(f_hz)
         L = h[:, None, None] * (self.acs.response(f_hz) @ (Pt @ self.E))
         return np.linalg.det(np.eye(3)[None] - L)
@@ -275,7 +241,7 @@ def core_parts(full: Diagram, f_hz: np.ndarray, disturbance: np.ndarray, acs: bo
     rows = np.vstack([Cc, Ct])
     R = (rows[:, None, :] * B.T[None]).reshape(-1, B.shape[0])
     omega, zeta = np.asarray(plant.omega, float), np.asarray(plant.zeta, float)
-    P = plant_rows(omega, zeta, R, f_hz).reshape(f_hz.size, rows.shape[0], 6)
+    P = modal_sum(omega, zeta, R, f_hz).reshape(f_hz.size, rows.shape[0], 6)
     M = np.asarray(total.matrix, float)
     acs_block = full.block("acs")
     return CoreParts(
