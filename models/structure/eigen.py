@@ -399,9 +399,14 @@ class _Lanczos:
             lam = self.factor.shift + 1.0 / theta
         return lam, S, converged
 
-    def vectors(self, S: np.ndarray) -> np.ndarray:
-        """Ritz vectors of the basis coefficients S (columns)."""
-        return self.V[:, : self.j] @ S
+    def vectors(self, S: np.ndarray, lam: np.ndarray) -> np.ndarray:
+        """Ritz vectors of the basis coefficients S (columns) with eigenvalues ``lam``,
+        purified: one more application of the operator, divided by its Ritz value ``theta``,
+        sets their massless DOF from the massive ones (a basis vector grown from rounding, as
+        after an invariant subspace of few massive DOF, otherwise carries strain energy there
+        that raises its Rayleigh quotient: 5e-5 in f on a 720-DOF massless cantilever)."""
+        theta = 1.0 / (lam - self.factor.shift)
+        return self.factor.lu.solve(self.M @ (self.V[:, : self.j] @ S)) / theta
 
 
 def _resolved(lam: np.ndarray, converged: np.ndarray, low: float, shift: float) -> np.ndarray:
@@ -453,7 +458,7 @@ def _collect(run: _Lanczos, low: _Factor, high: _Factor) -> tuple[np.ndarray, np
         keep = converged & (lam > low.shift) & (lam <= high.shift)
         found = int(np.count_nonzero(keep))
         if found == expected:
-            return lam[keep], run.vectors(S[:, keep])
+            return lam[keep], run.vectors(S[:, keep], lam[keep])
         if found > expected:
             raise FEError(
                 f"Lanczos found {found} modes between {_hz(low.shift):.6g} and "

@@ -177,13 +177,15 @@ def test_massless_cantilever_of_720_dof_by_the_sparse_solver(rho):
     """Above DENSE_MAX_DOF the Lanczos solver: with 3 DOF carrying mass its Krylov space is
     exhausted after 3 vectors (it used to stop with "could not resolve ... raise
     window_modes"). Dense gives 1.1e-8 on this mesh (the rounding of K, elements 1/120 long);
-    Lanczos 1.2e-8 and 2.6e-6 (the second of the y/z pair)."""
+    Lanczos 1.2e-8 for both of the y/z pair since its Ritz vectors are purified (the second,
+    grown from rounding after the invariant subspace, was 2.6e-6 to 5.2e-5 off before,
+    depending on the BLAS)."""
     a = math.pi * RADIUS**2
     prop = f"PBAR,1,1,{a:.10e},{INERTIA:.10e},{INERTIA:.10e},{2 * INERTIA:.10e}"
     bulk = cantilever(120, prop, f"MAT1,1,{E:.6e},,.3{rho}") + "CONM2,9999,121,,2.5\n"
     modes = frequencies(bulk, 100.0)
     f_exact = math.sqrt(3 * E * INERTIA / LENGTH**3 / 2.5) / (2 * math.pi)
-    assert modes.frequencies_hz == pytest.approx([f_exact] * 2, rel=1e-5)
+    assert modes.frequencies_hz == pytest.approx([f_exact] * 2, rel=1e-7)
 
 
 def test_failed_solve_with_near_massless_dof_names_them():
