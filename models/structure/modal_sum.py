@@ -28,6 +28,7 @@ __all__ = [
     "BLOCK",
     "CHUNK",
     "FAR_RATIO",
+    "SERIES_MIN_FREQUENCIES",
     "SERIES_TOL",
     "ZETA_SERIES_MAX",
     "modal_sum",
@@ -44,6 +45,8 @@ FAR_RATIO = 2.0
 SERIES_TOL = 1e-16
 #: Above this damping ratio every mode is summed term by term (the series converge slowly).
 ZETA_SERIES_MAX = 0.5
+#: Fewer frequencies are summed term by term (the moments would cost more than they save).
+SERIES_MIN_FREQUENCIES = 8 * CHUNK
 
 
 def series_terms(far_ratio: float, zeta_max: float) -> int:
@@ -127,12 +130,12 @@ class _Moments:
         nb, terms = q.shape[0], q.shape[1]
         per_band = np.concatenate([q.real @ Rb, q.imag @ Rb], axis=2)
         out = np.zeros((nb + 1, terms, per_band.shape[2]))
+        renormalised = _ratio_powers(_ratios(ref[:-1], ref[1:]), terms)[:, :, None]
         for b in range(nb - 1, -1, -1) if reverse else range(nb):
-            renormalised = _ratio_powers(_ratios(ref[b], ref[b + 1]), terms)[:, None]
             if reverse:  # the bands >= b, referred to top[b] <= top[b + 1]
-                out[b] = per_band[b] + renormalised * out[b + 1]
+                out[b] = per_band[b] + renormalised[b] * out[b + 1]
             else:  # the bands <= b, referred to bottom[b + 1] >= bottom[b]
-                out[b + 1] = per_band[b] + renormalised * out[b]
+                out[b + 1] = per_band[b] + renormalised[b] * out[b]
         return out
 
     def cuts(self, w_lo: float, w_hi: float, terms: int) -> tuple[int, int]:
@@ -195,7 +198,12 @@ def modal_sum(
     RT = np.ascontiguousarray(R.T)
     parts = np.zeros((f_hz.size, 2 * nr))
     zeta_max = zeta.max(initial=0.0)
-    series = bool(np.isfinite(far_ratio) and zeta.size and zeta_max < ZETA_SERIES_MAX)
+    series = bool(
+        np.isfinite(far_ratio)
+        and zeta.size
+        and zeta_max < ZETA_SERIES_MAX
+        and f_hz.size >= SERIES_MIN_FREQUENCIES
+    )
     terms = series_terms(far_ratio, zeta_max) if series else 0
     moments = _Moments(omega, zeta, R, terms, far_ratio) if series else None
     for start in range(0, f_hz.size, CHUNK):

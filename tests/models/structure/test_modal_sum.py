@@ -55,7 +55,7 @@ def test_heavy_damping_sums_term_by_term():
     omega = spread_modes(rng, 200, 0)
     zeta = np.full(omega.size, 0.8)
     R = rng.standard_normal((3, omega.size))
-    f = np.geomspace(0.1, 1000.0, 400)
+    f = np.geomspace(0.1, 1000.0, 1200)
     exact = term_by_term(omega, zeta, R, f)
     np.testing.assert_allclose(modal_sum(omega, zeta, R, f), exact, rtol=1e-12, atol=0)
 
