@@ -94,13 +94,12 @@ def test_notebook_executes(path, jupyter_dirs, tmp_path, monkeypatch):
 def test_notebook_is_stored_with_outputs(path):
     """``make notebooks`` stores them executed at full size: a reader of the repository sees
     the figures and numbers. Every code cell has run, in order, without an error; cells that
-    print show it and a notebook that plots shows its figures. One stored without outputs is
-    skipped, visibly."""
+    print show it and a notebook that plots shows its figures."""
     nb = nbformat.read(path, as_version=4)
     code = [c for c in nb.cells if c.cell_type == "code" and c.source.strip()]
     counts = [c.execution_count for c in code]
     if all(n is None for n in counts):
-        pytest.skip(f"{path.name} is stored without outputs: run make notebooks")
+        pytest.fail(f"{path.name} is stored without outputs: run make notebooks")
     assert None not in counts and counts == sorted(counts), f"{path.name}: partly executed"
     assert not [o for c in code for o in c.outputs if o.output_type == "error"], path.name
     assert all(c.outputs for c in code if "print(" in c.source), f"{path.name}: output lost"
