@@ -82,6 +82,7 @@ __all__ = [
     "analyze",
     "analyze_variants",
     "check_psd",
+    "diag_quadratic",
     "stochastic_groups",
     "trapezoid_weights",
 ]
@@ -610,8 +611,16 @@ def _auto_psd(T: np.ndarray, S: np.ndarray, independent: bool) -> np.ndarray:
     if independent:
         power = T.real**2 + T.imag**2
         return np.einsum("fim,fm->fi", power, np.einsum("fmm->fm", S).real)
-    TS = T @ S
-    return np.einsum("fim,fim->fi", TS.real, T.real) + np.einsum("fim,fim->fi", TS.imag, T.imag)
+    return diag_quadratic(T, S)
+
+
+def diag_quadratic(X: np.ndarray, S: np.ndarray, Y: np.ndarray | None = None) -> np.ndarray:
+    """``Re diag(X S Y^H)`` per frequency, ``(nf, n)`` real, for ``X, Y (nf, n, m)`` (``Y``
+    defaults to ``X``: the auto-PSD) and ``S (nf, m, m)``; in real arithmetic, without the
+    complex product's temporaries."""
+    Y = X if Y is None else Y
+    XS = X @ S
+    return np.einsum("fim,fim->fi", XS.real, Y.real) + np.einsum("fim,fim->fi", XS.imag, Y.imag)
 
 
 def _accumulate(

@@ -42,6 +42,7 @@ from blocks.frequency import (
 from blocks.lines import reject_lines
 from blocks.performance import (
     analyze,
+    diag_quadratic,
     evaluate_spectrum,
     group_slices,
     output_psd,
@@ -157,11 +158,6 @@ def rms_gradient(
     with np.errstate(divide="ignore", invalid="ignore"):
         drms = np.where(zero[:, None], 0.0, dvar / (2 * rms[:, None]))
     return GradientResult(tuple(out_names), tuple(parameters), rms, dvar, drms)
-
-
-def _diag_quadratic(X: np.ndarray, S: np.ndarray, Y: np.ndarray) -> np.ndarray:
-    """``Re diag(X S Y^H)`` per frequency, ``(nf, ny)``."""
-    return np.sum((X @ S) * np.conj(Y), axis=2).real
 
 
 def finite_difference_gradient(
@@ -305,11 +301,11 @@ def _variance_derivatives(
                 if diagram.block(name).is_source:
                     gi = next(i for i, g in enumerate(groups) if g.source == name)
                     Tg = T[:, :, slices[gi]]
-                    d += _diag_quadratic(Tg, derivative(fc), Tg)
+                    d += diag_quadratic(Tg, derivative(fc))
                 else:
                     dT += Y[:, :, inj[name]] @ (derivative(fc) @ U[name][:, :, :n_s])
             d += 2 * sum(
-                _diag_quadratic(dT[:, :, s], S, T[:, :, s])
+                diag_quadratic(dT[:, :, s], S, T[:, :, s])
                 for S, s in zip(S_list, slices, strict=True)
             )
             dvar[:, k] += w @ d

@@ -49,6 +49,7 @@ from blocks.frequency import (
 )
 from blocks.lines import reject_lines
 from blocks.performance import (
+    diag_quadratic,
     evaluate_spectrum,
     group_slices,
     stochastic_groups,
@@ -240,7 +241,7 @@ class BlockSweep:
             for g in self.groups
         ]
         density = sum(
-            _diag_quad(T[:, :, s], S, T[:, :, s]) for S, s in zip(S_list, self.slices, strict=True)
+            diag_quadratic(T[:, :, s], S) for S, s in zip(S_list, self.slices, strict=True)
         )
         variance = w @ density
         rms = np.sqrt(variance)
@@ -259,12 +260,12 @@ class BlockSweep:
                 gi = next(i for i, g in enumerate(self.groups) if g.source == name)
                 s = self.slices[gi]
                 dS = block.spectrum_derivative(f, param)
-                dvar[:, k] = w @ _diag_quad(T[:, :, s], dS, T[:, :, s])
+                dvar[:, k] = w @ diag_quadratic(T[:, :, s], dS)
                 continue
             dH = block.response_derivative(f, param)
             dT = W[:, :, self._v_off[name]] @ (dH @ Z[:, self._u_off[name]])
             dvar[:, k] = w @ sum(
-                2 * _diag_quad(dT[:, :, s], S, T[:, :, s])
+                2 * diag_quadratic(dT[:, :, s], S, T[:, :, s])
                 for S, s in zip(S_list, self.slices, strict=True)
             )
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -334,7 +335,7 @@ class _ScalarFilterForm:
         )
         for T_yd, Q, S in groups:
             QS = Q @ S
-            a_f += _diag_quad(T_yd, S, T_yd)
+            a_f += diag_quadratic(T_yd, S)
             cross += QS @ np.conj(np.swapaxes(T_yd, 1, 2))
             M += QS @ np.conj(np.swapaxes(Q, 1, 2))
         self.a_f, self.a = a_f, w @ a_f
@@ -366,11 +367,6 @@ class _ScalarFilterForm:
         i, j = self.pairs
         d_pairs = de[:, i] * np.conj(e[:, j]) + e[:, i] * np.conj(de[:, j])
         return (self.b @ de.ravel()).real + (self.c @ d_pairs.ravel()).real
-
-
-def _diag_quad(X: np.ndarray, S: np.ndarray, Y: np.ndarray) -> np.ndarray:
-    """``Re diag(X S Y^H)`` per frequency, ``(nf, ny)``."""
-    return np.sum((X @ S) * np.conj(Y), axis=2).real
 
 
 def _parse(diagram: Diagram, ref: str) -> tuple[str, str]:

@@ -147,7 +147,7 @@ class _Moments:
         below = min(below, above)
         if self.starts[-1] - self.starts[above] < terms:
             above = self.starts.size - 1
-        if self.starts[below] < terms:
+        if self.starts[below] < terms or w_lo <= 0:
             below = 0
         return below, above
 
@@ -217,8 +217,8 @@ def modal_sum(
         _near(omega[near], zeta[near], RT[near], w, out)
         if above < moments.starts.size - 1:
             out += _ratio_powers(w / moments.top[above], terms) @ moments.high[above]
-        if below > 0:
-            Y = _ratio_powers(_ratios(moments.bottom[below], w), terms) * (-1 / w**2)[:, None]
+        if below > 0:  # here w >= w_lo > 0
+            Y = _ratio_powers(moments.bottom[below] / w, terms) * (-1 / w**2)[:, None]
             out += Y @ moments.low[below]
     result = np.empty((f_hz.size, nr), dtype=complex)
     result.real, result.imag = parts[:, :nr], parts[:, nr:]

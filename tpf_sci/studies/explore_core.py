@@ -39,6 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from blocks.diagram import Diagram
+from blocks.performance import diag_quadratic
 from models.structure.modal_sum import modal_sum
 from tpf_sci.design.vector import DesignError
 
@@ -104,7 +105,7 @@ class CoreParts:
 
     def output_psd(self, W: np.ndarray) -> np.ndarray:
         """``S_c`` ``(nf, 15)`` for the transfer ``W`` (`transfer`)."""
-        return _diag_quad(self.Pc @ W, self.S)
+        return diag_quadratic(self.Pc @ W, self.S)
 
     def return_difference_at(self, f_hz: np.ndarray, iso) -> np.ndarray:
         """``F`` at any frequencies (the modal sum evaluated there), ``iso`` None: bypassed."""
@@ -170,7 +171,7 @@ class LoopForm:
         i, j = PAIRS
         weight = G[:, i, j] * np.where(i == j, 1.0, 2.0)
         gamma = a[:, :, i] * np.conj(a[:, :, j]) * weight[:, None]
-        return cls(lam, _diag_quad(A, parts.S), beta, gamma, parts.E @ V, b, parts.D)
+        return cls(lam, diag_quadratic(A, parts.S), beta, gamma, parts.E @ V, b, parts.D)
 
     def factors(self, h: np.ndarray) -> np.ndarray:
         """``e`` ``(nf, 3)`` for the isolator's response ``h``."""
@@ -194,11 +195,6 @@ class LoopForm:
 
 #: Index pairs ``i <= j`` of the three loop factors.
 PAIRS = np.triu_indices(3)
-
-
-def _diag_quad(Y: np.ndarray, S: np.ndarray) -> np.ndarray:
-    """``Re diag(Y S Y^H)`` per frequency, ``(nf, n_rows)``."""
-    return np.sum((Y @ S) * np.conj(Y), axis=2).real
 
 
 def _drivers(diagram: Diagram, block: str, source: str) -> np.ndarray:
