@@ -16,7 +16,7 @@ shares by node and axis are timed for a new output (one modal product) and after
 move (the output's rows kept), against `blocks.contributions.input_contributions`.
 
 The reduced basis of the truss and mirror moduli is read from the cache (``--cache``, default
-``$TPF_SCI_CACHE`` or ``.tpf_cache``); a cold build of the nominal model's basis took 260 s CPU
+``$TPF_SCI_CACHE`` or ``.tpf_cache``); a cold build of the nominal model's basis took 97 s CPU
 here, and is reported as such if it happens.
 
 Usage: ``python benchmarks/bench_explore.py [--small] [--repeat N] [--cache DIR]``
