@@ -6,8 +6,9 @@ the load average:
 1. the reanalysis basis (FE solve to 1.15 f_max, Nelson sensitivities, projection): first call
    (cold with ``--cold``: an empty temporary cache) and second call (cached);
 2. per point (CPU, best of 3): the reduced eigensolve alone, and one whole point (eigensolve,
-   plant/ACS, grid, analysis of the variant) on its own grid with its spectra evaluated (the
-   previous method) and on the study's shared lattice (`tpf_sci.studies.lattice`, the default);
+   plant/ACS, grid, analysis of the variant): by the engine on its own grid with its spectra
+   evaluated (the first method) and on the study's shared lattice (`tpf_sci.studies.lattice`),
+   and from the plant's modal terms on the lattice (`variant_psd`, the default);
 3. the N-point modulus study (default 1000 over 0.8-1.2) on ``--backend`` (default processes:2);
 4. with ``--check K`` (default 5): accuracy against full re-solves (new FE solve, own grid) at K
    scale factors across the range: flexible-mode frequencies and the 15 RMS (max relative);
@@ -119,27 +120,37 @@ def main() -> None:
 
 
 def per_point(model, shared, scales) -> None:
-    """CPU time of the reduced eigensolve and of one whole point (best of 3), on the point's own
-    grid and on the study's lattice."""
-    eig, own, lattice = [], [], []
-    on_own = ModulusPoint(VARIANT)
-    on_lattice = ModulusPoint(VARIANT, study_lattice(shared, scales, VARIANT))
-    on_lattice(1.0, shared)  # the lattice spectra, once per process
+    """CPU time of the reduced eigensolve and of one whole point (best of 3): by the engine on
+    the point's own grid (the first method) and on the study's lattice, and from the plant's
+    modal terms on the lattice (`variant_psd`, the default)."""
+    lattice = study_lattice(shared, scales, VARIANT)
+    points = {
+        "engine, own grid": ModulusPoint(VARIANT, evaluator="engine"),
+        "engine, lattice": ModulusPoint(VARIANT, lattice, "engine"),
+        "core, lattice (default)": ModulusPoint(VARIANT, lattice),
+    }
+    points["core, lattice (default)"](1.0, shared)  # the lattice spectra, once per process
+    eig, times, rms = [], {name: [] for name in points}, {}
     for s in (0.85, 1.0, 1.15):
         t = time.process_time()
         plant_modes(shared.plant, [s - 1], model.constants.f_max_hz)
         eig.append(time.process_time() - t)
-        t = time.process_time()
-        a = on_own(s, shared)
-        own.append(time.process_time() - t)
-        t = time.process_time()
-        b = on_lattice(s, shared)
-        lattice.append(time.process_time() - t)
+        for name, point in points.items():
+            t = time.process_time()
+            rms[name] = point(s, shared)["rms"]
+            times[name].append(time.process_time() - t)
     print(
-        f"per point, CPU: reduced eigensolve {1e3 * min(eig):.0f} ms, whole point on its own "
-        f"grid {1e3 * min(own):.0f} ms, on the shared lattice {1e3 * min(lattice):.0f} ms "
-        f"(load {os.getloadavg()[0]:.1f}); lattice vs own grid at 1.15: RMS max rel "
-        f"{np.max(np.abs(b['rms'] / a['rms'] - 1)):.1e}"
+        f"per point, CPU (load {os.getloadavg()[0]:.1f}): reduced eigensolve "
+        f"{1e3 * min(eig):.0f} ms; whole point "
+        + ", ".join(f"{name} {1e3 * min(t):.0f} ms" for name, t in times.items())
+    )
+    engine, core = rms["engine, lattice"], rms["core, lattice (default)"]
+    own = rms["engine, own grid"]
+    core_vs_engine = np.max(np.abs(core / engine - 1))
+    lattice_vs_own = np.max(np.abs(engine / own - 1))
+    print(
+        f"  at 1.15, RMS max rel: core vs engine on the lattice {core_vs_engine:.1e}, "
+        f"lattice vs own grid {lattice_vs_own:.1e}"
     )
 
 

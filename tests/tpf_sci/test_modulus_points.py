@@ -20,6 +20,7 @@ from tpf_sci.design.vector import DesignError, save_design
 from tpf_sci.model.integrated import OUTPUTS, select_variant
 from tpf_sci.model.presets import small_model
 from tpf_sci.model.simulation import build_model, run_simulation
+from tpf_sci.model.variants import MODEL_NAMES
 from tpf_sci.studies.lattice import GridLattice, LatticeSpectrum, on_lattice
 from tpf_sci.studies.trades import scaled
 from tpf_sci.studies.trades.modulus_points import (
@@ -48,6 +49,22 @@ def test_point_matches_a_full_reanalysis(shared, cache, scale):
     rms = np.array([ref.rms(VARIANT, o) for o in OUTPUTS])
     assert np.max(np.abs(point["rms"] / rms - 1)) < 2e-3
     assert point["first_hz"] == pytest.approx(ref.model.first_flexible_hz, rel=1e-5)
+
+
+@pytest.mark.parametrize("variant", MODEL_NAMES)
+def test_core_evaluator_equals_the_engine(shared, variant):
+    """The default evaluator (the plant's modal terms, `variant_psd`) gives the engine's RMS to
+    rounding for every Table 7.3 variant, on the point's own grid and on the study lattice."""
+    lattice = study_lattice(shared, [0.8, 1.2], variant)
+    for on in (None, lattice):
+        core = ModulusPoint(variant, on)(0.9, shared)["rms"]
+        engine = ModulusPoint(variant, on, "engine")(0.9, shared)["rms"]
+        np.testing.assert_allclose(core, engine, rtol=1e-12, atol=0)
+
+
+def test_an_unknown_evaluator_is_refused_by_name():
+    with pytest.raises(DesignError, match="evaluator must be one of"):
+        ModulusPoint(VARIANT, evaluator="fast")
 
 
 def test_study_is_identical_on_serial_and_two_workers(shared):

@@ -59,7 +59,6 @@ import numpy as np
 
 from blocks.freqgrid import FrequencyGrid, grid_plan
 from blocks.performance import trapezoid_weights
-from blocks.spectra import FunctionSpectrum, Spectrum
 from models.structure.modal_sum import modal_sum
 from tpf_sci.design.validity import RANGES, ValidityError, relation_warnings
 from tpf_sci.design.vector import ConstantsVector, DesignError, DesignVector
@@ -69,6 +68,7 @@ from tpf_sci.studies.explore_core import (
     LoopForm,
     core_parts,
     group_rows,
+    unchecked_psd,
     unstable_poles,
 )
 from tpf_sci.studies.trades.fe import (
@@ -515,14 +515,14 @@ class Explorer:
         corner, level = sn.parameters["corner_hz"], sn.parameters["level"]
         if self._noise is None or self._noise[0] != corner:
             spectrum = sn.with_parameters(level=1.0).spectrum
-            self._noise = (corner, np.einsum("fii->fi", _unchecked(spectrum, self.f_hz)).real)
+            self._noise = (corner, np.einsum("fii->fi", unchecked_psd(spectrum, self.f_hz)).real)
         return level**2 * self._noise[1]
 
     def _core_parts(self, full, acs: bool) -> CoreParts:
         """The core's open-loop parts on the current grid and structure (`core_parts`)."""
         if acs not in self._parts:
             if self._disturbance is None:
-                self._disturbance = _unchecked(full.block("rwa").spectrum, self.f_hz)
+                self._disturbance = unchecked_psd(full.block("rwa").spectrum, self.f_hz)
             self._parts[acs] = core_parts(full, self.f_hz, self._disturbance, acs)
         return self._parts[acs]
 
@@ -652,13 +652,6 @@ class Explorer:
         from tpf_sci.studies.explore_widget import ExplorerWidget
 
         return ExplorerWidget(self, output)
-
-
-def _unchecked(spectrum: Spectrum, f_hz: np.ndarray) -> np.ndarray:
-    """A spectrum's PSD on ``f_hz``; a library `FunctionSpectrum` is evaluated without its
-    positive-semidefinite check of every matrix (the integrated model's spectra are checked
-    where they are built: the wheel PSDs inside, the sensor noise is diagonal and >= 0)."""
-    return spectrum.func(f_hz) if isinstance(spectrum, FunctionSpectrum) else spectrum(f_hz)
 
 
 def _index(output: str) -> int:

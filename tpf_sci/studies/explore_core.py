@@ -40,8 +40,10 @@ import numpy as np
 
 from blocks.diagram import Diagram
 from blocks.performance import diag_quadratic
+from blocks.spectra import FunctionSpectrum, Spectrum
 from models.structure.modal_sum import modal_sum
 from tpf_sci.design.vector import DesignError
+from tpf_sci.model.integrated import components_of
 
 __all__ = [
     "MAX_PHASE_STEP",
@@ -49,7 +51,9 @@ __all__ = [
     "LoopForm",
     "core_parts",
     "group_rows",
+    "unchecked_psd",
     "unstable_poles",
+    "variant_psd",
 ]
 
 #: Largest phase turn of the return difference between neighbouring points, rad.
@@ -201,7 +205,9 @@ def _drivers(diagram: Diagram, block: str, source: str) -> np.ndarray:
     """Output indices of ``source`` driving each input of ``block`` (an error otherwise)."""
     drivers = diagram.input_drivers(block)
     if any(d is None or d[0] != source for d in drivers):
-        raise DesignError(f"explorer: {block!r} must be driven by {source!r} only, got {drivers}")
+        raise DesignError(
+            f"integrated-model core: {block!r} must be driven by {source!r} only, got {drivers}"
+        )
     return np.array([d[1] for d in drivers])
 
 
@@ -224,12 +230,18 @@ def core_parts(full: Diagram, f_hz: np.ndarray, disturbance: np.ndarray, acs: bo
     """
     plant, total = full.block("plant"), full.block("acs_sum")
     if list(_drivers(full, "plant", "iso")) != list(range(6)):
-        raise DesignError("explorer: the plant's six inputs must be the isolator's outputs")
+        raise DesignError(
+            "integrated-model core: the plant's six inputs must be the isolator's outputs"
+        )
     if list(_drivers(full, "iso", "acs_sum")) != list(range(6)):
-        raise DesignError("explorer: the isolator's inputs must be the summing junction's")
+        raise DesignError(
+            "integrated-model core: the isolator's inputs must be the summing junction's"
+        )
     sum_drivers = full.input_drivers("acs_sum")
     if [d[0] if d else None for d in sum_drivers] != ["rwa"] * 6 + ["acs"] * 3:
-        raise DesignError(f"explorer: acs_sum must add rwa (6) and acs (3), got {sum_drivers}")
+        raise DesignError(
+            f"integrated-model core: acs_sum must add rwa (6) and acs (3), got {sum_drivers}"
+        )
     C = np.asarray(plant.phi_out)
     Cc = np.asarray(full.block("cmatrix").matrix) @ C[_drivers(full, "cmatrix", "plant")]
     Ct = C[_drivers(full, "acs", "plant")]
@@ -254,6 +266,45 @@ def core_parts(full: Diagram, f_hz: np.ndarray, disturbance: np.ndarray, acs: bo
         disturbance,
         acs_block if acs else None,
     )
+
+
+def unchecked_psd(spectrum: Spectrum, f_hz: np.ndarray) -> np.ndarray:
+    """A spectrum's PSD on ``f_hz``; a library `FunctionSpectrum` is evaluated without its
+    positive-semidefinite check of every matrix (the integrated model's spectra are checked
+    where they are built: the wheel PSDs inside, the sensor noise is diagonal and >= 0)."""
+    return spectrum.func(f_hz) if isinstance(spectrum, FunctionSpectrum) else spectrum(f_hz)
+
+
+def variant_psd(full: Diagram, f_hz: np.ndarray, variant: str) -> np.ndarray:
+    """Auto-PSD ``(nf, 15)`` of a Table 7.3 variant's Cmatrix outputs on ``f_hz``, one-sided
+    per Hz, SI units squared: the core (`core_parts`, with the ACS when the variant has it)
+    through the isolator when it has it, plus the sensor noise, times the optical control's
+    ``|h|^2`` (as `tpf_sci.studies.explore.Explorer` composes it; `blocks.performance.analyze`
+    of the variant on the same grid to rounding). No stability check: an unstable loop gives
+    numbers, as ``analyze(..., check_stability=False)``.
+
+    Parameters
+    ----------
+    full : Diagram
+        The integrated diagram, every block enabled (`tpf_sci.model.integrated`).
+    f_hz : (nf,) grid, Hz
+    variant : a Table 7.3 name
+
+    Raises
+    ------
+    DesignError
+        An unknown variant, or a diagram wired otherwise than the integrated model's core.
+    """
+    enabled = components_of(variant)
+    disturbance = unchecked_psd(full.block("rwa").spectrum, f_hz)
+    parts = core_parts(full, f_hz, disturbance, "acs" in enabled)
+    h = full.block("iso").scalar_response(f_hz) if "iso" in enabled else None
+    psd = parts.output_psd(parts.transfer(h)[0])
+    if "sn" in enabled:
+        psd = psd + np.einsum("fii->fi", unchecked_psd(full.block("sn").spectrum, f_hz)).real
+    if "oc" in enabled:
+        psd = psd * (np.abs(full.block("oc").scalar_response(f_hz)) ** 2)[:, None]
+    return psd
 
 
 def group_rows(

@@ -4,7 +4,10 @@ Each point is a truss-modulus scale factor ``s``: the reduced eigenproblem
 (`tpf_sci.studies.trades.fe.plant_modes`, on the basis rows at the plant's nodes) gives the modes,
 the inertia follows to first order (exact: the truss modulus does not change the mass), the plant
 and ACS are rebuilt (`TPFModel.with_structure`) and the variant is analysed on a graded grid with
-the model's density. By default every point grades one lattice chosen for the study
+the model's density, its RMS computed from the plant's modal terms (`variant_psd`: the core of
+`tpf_sci.studies.explore_core`, with the far modes by their series; the engine,
+`blocks.performance.analyze`, gives the same numbers to rounding and serves diagrams wired
+otherwise, ``evaluator="engine"``). By default every point grades one lattice chosen for the study
 (`study_lattice`, `tpf_sci.studies.lattice`: limits and spacing of the extreme points' grids),
 inside its own band, and reads the source spectra from tables evaluated and checked once per
 process; the RMS then differ from those on the point's own grid by less than that grid's error
@@ -29,10 +32,11 @@ import numpy as np
 
 from blocks.atomic import write_text_atomic
 from blocks.execution import Backend, make_backend
-from blocks.performance import analyze
+from blocks.performance import analyze, trapezoid_weights
 from blocks.studies import run_study
 from tpf_sci.design.vector import DesignError
 from tpf_sci.model.integrated import OUTPUTS, components_of, select_variant
+from tpf_sci.studies.explore_core import variant_psd
 from tpf_sci.studies.lattice import GridLattice, lattice_of, on_lattice
 from tpf_sci.studies.trades.fe import (
     BASIS_MARGIN,
@@ -45,6 +49,7 @@ from tpf_sci.studies.trades.modulus import check_modulus_basis
 from tpf_sci.vocabulary import report_scale, report_unit
 
 __all__ = [
+    "EVALUATORS",
     "ModulusData",
     "ModulusPoint",
     "VariantModulusStudy",
@@ -52,6 +57,9 @@ __all__ = [
     "study_lattice",
     "variant_modulus_study",
 ]
+
+#: How a point's RMS is computed: from the plant's modal terms, or by the engine.
+EVALUATORS = ("core", "engine")
 
 
 @dataclass(frozen=True)
@@ -81,14 +89,21 @@ class ModulusPoint:
     flexible mode in Hz. With a ``lattice`` (`tpf_sci.studies.lattice`, what
     `variant_modulus_study` gives) each point's graded grid is a subset of it and the source
     spectra are read from tables evaluated once per process; without, each point has its own
-    grid and evaluates its spectra (as `tpf_sci.model.simulation.build_model`).
+    grid and evaluates its spectra (as `tpf_sci.model.simulation.build_model`). ``evaluator``:
+    ``"core"`` (default, `variant_psd`) or ``"engine"`` (`blocks.performance.analyze`, for any
+    diagram), the same RMS to rounding.
     """
 
     variant: str
     lattice: GridLattice | None = None
+    evaluator: str = "core"
 
     def __post_init__(self) -> None:
         components_of(self.variant)
+        if self.evaluator not in EVALUATORS:
+            raise DesignError(
+                f"modulus study: evaluator must be one of {EVALUATORS}, got {self.evaluator!r}"
+            )
 
     def diagram(self, scale: float, shared: Any) -> tuple[Any, Any]:
         """``(full diagram, modes)`` at truss-modulus scale factor ``scale``."""
@@ -108,13 +123,18 @@ class ModulusPoint:
         else:
             full = on_lattice(full, self.lattice, [b.name for b in full.sources])
             grid = self.lattice.grid(full)
+        first_hz = np.array(modes.frequencies_hz[modes.n_rigid])
+        return {"rms": self._rms(full, grid), "first_hz": first_hz}
+
+    def _rms(self, full: Any, grid: Any) -> np.ndarray:
+        """RMS of the variant's outputs on ``grid``, SI."""
+        if self.evaluator == "core":
+            psd = variant_psd(full, grid.f_hz, self.variant)
+            return np.sqrt(trapezoid_weights(grid.f_hz) @ psd)
         perf = analyze(select_variant(full, self.variant), grid, modal=False, check_stability=False)
         if tuple(perf.output_names) != tuple(OUTPUTS):
             raise DesignError(f"variant {self.variant} outputs {perf.output_names}, not {OUTPUTS}")
-        return {
-            "rms": np.asarray(perf.rms, float),
-            "first_hz": np.array(modes.frequencies_hz[modes.n_rigid]),
-        }
+        return np.asarray(perf.rms, float)
 
 
 def study_lattice(shared: Any, scales: Sequence[float], variant: str) -> GridLattice:
