@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from blocks.performance import analyze
+from blocks.stability import UnstableError
 from blocks.uncertainty import LogNormal, Normal, UncertaintyError, Uniform
 from tpf_sci.cli.run_uncertainty import parse_params
 from tpf_sci.cli.study import add_uncertainty_parser
@@ -252,3 +253,32 @@ def test_sampled_noise_level_reads_the_nominal_table(model):
     )
     with pytest.raises(DesignError, match="scale factor must be >= 0"):
         ScaledSpectrum(sn.spectrum, -1.0)
+
+
+@pytest.mark.parametrize("check_stability", [False, True])
+def test_core_evaluator_equals_the_engine(model, check_stability):
+    """The default evaluator (the plant's modal terms) gives the engine's RMS to rounding, with
+    the reduced truss modulus, the damping and the noise sampled, with and without the
+    stability check (the Nyquist count against the eigenvalues)."""
+    shared = ReanalysisData.build(model)
+    params = {"truss_modulus": 1.07 * DESIGN.truss_modulus, "modal_damping": 0.8e-2}
+    params["sensor_noise"] = 1.3
+    core = TPFUncertaintyModel(check_stability=check_stability)(params, shared)
+    engine = TPFUncertaintyModel(check_stability=check_stability, evaluator="engine")
+    np.testing.assert_allclose(
+        [core[o] for o in OUTPUTS], [engine(params, shared)[o] for o in OUTPUTS], rtol=1e-12
+    )
+
+
+def test_an_unstable_sample_raises_by_either_evaluator(cache):
+    """A sharp isolator near the ACS bandwidth: the Nyquist count and the eigenvalues agree."""
+    from tpf_sci.model.simulation import SimulationOptions, build_model
+
+    sharp = DESIGN.replace(isolator_corner_hz=0.05, isolator_damping=0.01)
+    options = SimulationOptions(points_per_bandwidth=PPB)
+    unstable = build_model(sharp, CONSTANTS, options=options, cache_dir=cache)
+    for evaluator, said in (("core", "6 pole.*Nyquist count"), ("engine", "6 unstable pole")):
+        with pytest.raises(UnstableError, match=said):
+            TPFUncertaintyModel(evaluator=evaluator)({"modal_damping": 0.012}, unstable)
+    with pytest.raises(UncertaintyError, match="evaluator must be one of"):
+        TPFUncertaintyModel(evaluator="fast")

@@ -46,6 +46,7 @@ from tpf_sci.design.vector import DesignError
 from tpf_sci.model.integrated import components_of
 
 __all__ = [
+    "EVALUATORS",
     "MAX_PHASE_STEP",
     "CoreParts",
     "LoopForm",
@@ -56,6 +57,9 @@ __all__ = [
     "variant_psd",
 ]
 
+#: How a study point's RMS is computed: from the plant's modal terms (`variant_psd`), or by the
+#: engine (`blocks.performance.analyze`, any diagram).
+EVALUATORS = ("core", "engine")
 #: Largest phase turn of the return difference between neighbouring points, rad.
 MAX_PHASE_STEP = np.pi / 4
 #: Bisection rounds of the phase refinement, and extra points below the grid.
@@ -275,13 +279,17 @@ def unchecked_psd(spectrum: Spectrum, f_hz: np.ndarray) -> np.ndarray:
     return spectrum.func(f_hz) if isinstance(spectrum, FunctionSpectrum) else spectrum(f_hz)
 
 
-def variant_psd(full: Diagram, f_hz: np.ndarray, variant: str) -> np.ndarray:
+def variant_psd(
+    full: Diagram, f_hz: np.ndarray, variant: str, *, stability: bool = False
+) -> tuple[np.ndarray, int | None]:
     """Auto-PSD ``(nf, 15)`` of a Table 7.3 variant's Cmatrix outputs on ``f_hz``, one-sided
     per Hz, SI units squared: the core (`core_parts`, with the ACS when the variant has it)
     through the isolator when it has it, plus the sensor noise, times the optical control's
     ``|h|^2`` (as `tpf_sci.studies.explore.Explorer` composes it; `blocks.performance.analyze`
-    of the variant on the same grid to rounding). No stability check: an unstable loop gives
-    numbers, as ``analyze(..., check_stability=False)``.
+    of the variant on the same grid to rounding); and, with ``stability``, the closed loop's
+    right-half-plane poles (`unstable_poles`: 0 without a loop, None when undecided; None
+    without ``stability``). An unstable loop gives numbers, as ``analyze(...,
+    check_stability=False)``.
 
     Parameters
     ----------
@@ -289,6 +297,7 @@ def variant_psd(full: Diagram, f_hz: np.ndarray, variant: str) -> np.ndarray:
         The integrated diagram, every block enabled (`tpf_sci.model.integrated`).
     f_hz : (nf,) grid, Hz
     variant : a Table 7.3 name
+    stability : count the closed loop's unstable poles
 
     Raises
     ------
@@ -298,13 +307,14 @@ def variant_psd(full: Diagram, f_hz: np.ndarray, variant: str) -> np.ndarray:
     enabled = components_of(variant)
     disturbance = unchecked_psd(full.block("rwa").spectrum, f_hz)
     parts = core_parts(full, f_hz, disturbance, "acs" in enabled)
-    h = full.block("iso").scalar_response(f_hz) if "iso" in enabled else None
-    psd = parts.output_psd(parts.transfer(h)[0])
+    iso = full.block("iso") if "iso" in enabled else None
+    W, F = parts.transfer(None if iso is None else iso.scalar_response(f_hz))
+    psd = parts.output_psd(W)
     if "sn" in enabled:
         psd = psd + np.einsum("fii->fi", unchecked_psd(full.block("sn").spectrum, f_hz)).real
     if "oc" in enabled:
         psd = psd * (np.abs(full.block("oc").scalar_response(f_hz)) ** 2)[:, None]
-    return psd
+    return psd, unstable_poles(parts, iso, F) if stability else None
 
 
 def group_rows(

@@ -41,13 +41,15 @@ from typing import Any
 import numpy as np
 
 from blocks.freqgrid import ZETA_FLOOR, model_poles
-from blocks.performance import analyze
+from blocks.performance import analyze, trapezoid_weights
 from blocks.sensitivity import rms_gradient
+from blocks.stability import UnstableError
 from blocks.studies import fingerprint
 from blocks.uncertainty import UncertaintyError
 from tpf_sci.design.diagnose import user_terms
 from tpf_sci.model.integrated import components_of, select_variant
 from tpf_sci.model.variants import DEFAULT_VARIANT
+from tpf_sci.studies.explore_core import EVALUATORS, variant_psd
 from tpf_sci.studies.lattice import GridLattice, on_lattice
 from tpf_sci.vocabulary import OUTPUTS
 from tpf_sci.wiring import BLOCKS, UNCERTAIN_PARAMETERS, readers
@@ -117,16 +119,27 @@ class TPFUncertaintyModel:
         read from tables evaluated once per process on that lattice (`tpf_sci.studies.lattice`).
         False: the sample's own `frequency_grid` and spectra evaluated per sample.
     check_stability : bool
-        Check each sample's closed-loop poles (`blocks.performance.analyze`); on the nominal
-        model that is an eigenvalue problem of the ~1100-state ACS loop, 60 % of a sample's CPU.
+        Check each sample's closed loop: an unstable one raises `blocks.stability.UnstableError`.
+        With the core evaluator, by the Nyquist count of the attitude loop's return difference
+        (`tpf_sci.studies.explore_core.unstable_poles`; the eigenvalues of the assembled loops,
+        `blocks.performance.analyze`, where that count is undecided); with the engine, by those
+        eigenvalues (on the nominal model an eigenproblem of the ~1100-state ACS loop, 60 % of a
+        sample's CPU).
+    evaluator : str
+        ``"core"`` (default): the RMS from the plant's modal terms
+        (`tpf_sci.studies.explore_core.variant_psd`); ``"engine"``: `blocks.performance.analyze`
+        of the variant (any diagram). The same RMS to rounding.
     """
 
     variant: str = DEFAULT_VARIANT
     shared_grid: bool = True
     check_stability: bool = True
+    evaluator: str = "core"
 
     def __post_init__(self) -> None:
         components_of(self.variant)
+        if self.evaluator not in EVALUATORS:
+            raise UncertaintyError(f"evaluator must be one of {EVALUATORS}, got {self.evaluator!r}")
 
     def check(self, names: Sequence[str]) -> None:
         """Raise `UncertaintyError` for unknown parameters or ones the variant ignores."""
@@ -146,6 +159,11 @@ class TPFUncertaintyModel:
 
         ``shared`` is a `TPFModel` or a `ReanalysisData` (see the module notes).
         """
+        full, grid = self.applied(params, shared)
+        return select_variant(full, self.variant), grid
+
+    def applied(self, params: Mapping[str, float], shared: Any):
+        """``(integrated diagram, grid)`` with the parameters applied (every block enabled)."""
         from tpf_sci.model.simulation import analysis_grid
 
         self.check(list(params))
@@ -169,11 +187,11 @@ class TPFUncertaintyModel:
                 full, model, "wheel_speed_max_rpm", float(params["wheel_speed_max_rpm"])
             )
         if not set(params) - {"sensor_noise"}:
-            return select_variant(full, self.variant), model.grid
+            return full, model.grid
         sampled = {k: float(v) for k, v in params.items() if hasattr(model.constants, k)}
         with user_terms(model.design, model.constants.replace(**sampled)):
             if not self.shared_grid:
-                return select_variant(full, self.variant), analysis_grid(full, model.options)
+                return full, analysis_grid(full, model.options)
             lattice = _lattice(model, full)
             nominal = [
                 b.name for b in full.sources if b.spectrum is model.full.block(b.name).spectrum
@@ -184,11 +202,24 @@ class TPFUncertaintyModel:
                 ratio = float(params["sensor_noise"]) / sn.parameters["level"]
                 scaled["sn"] = (sn.spectrum, ratio**2)
             full = on_lattice(full, lattice, nominal, scaled)
-            return select_variant(full, self.variant), lattice.grid(full)
+            return full, lattice.grid(full)
 
     def __call__(self, params: Mapping[str, float], model: Any) -> dict[str, float]:
         """RMS of each output, SI units."""
-        diagram, grid = self.evaluate(params, model)
+        full, grid = self.applied(params, model)
+        if self.evaluator == "core":
+            psd, unstable = variant_psd(
+                full, grid.f_hz, self.variant, stability=self.check_stability
+            )
+            if unstable:
+                raise UnstableError(
+                    f"{self.variant}: unstable closed loop, RMS is undefined; {unstable} pole(s) "
+                    "in the right half-plane (Nyquist count of the attitude loop)"
+                )
+            if unstable is not None or not self.check_stability:
+                rms = np.sqrt(trapezoid_weights(grid.f_hz) @ psd)
+                return dict(zip(OUTPUTS, map(float, rms), strict=True))
+        diagram = select_variant(full, self.variant)
         perf = analyze(diagram, grid, modal=False, check_stability=self.check_stability)
         return dict(zip(perf.output_names, map(float, perf.rms), strict=True))
 

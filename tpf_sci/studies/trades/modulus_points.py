@@ -36,7 +36,7 @@ from blocks.performance import analyze, trapezoid_weights
 from blocks.studies import run_study
 from tpf_sci.design.vector import DesignError
 from tpf_sci.model.integrated import OUTPUTS, components_of, select_variant
-from tpf_sci.studies.explore_core import variant_psd
+from tpf_sci.studies.explore_core import EVALUATORS, variant_psd
 from tpf_sci.studies.lattice import GridLattice, lattice_of, on_lattice
 from tpf_sci.studies.trades.fe import (
     BASIS_MARGIN,
@@ -49,7 +49,6 @@ from tpf_sci.studies.trades.modulus import check_modulus_basis
 from tpf_sci.vocabulary import report_scale, report_unit
 
 __all__ = [
-    "EVALUATORS",
     "ModulusData",
     "ModulusPoint",
     "VariantModulusStudy",
@@ -57,9 +56,6 @@ __all__ = [
     "study_lattice",
     "variant_modulus_study",
 ]
-
-#: How a point's RMS is computed: from the plant's modal terms, or by the engine.
-EVALUATORS = ("core", "engine")
 
 
 @dataclass(frozen=True)
@@ -129,7 +125,7 @@ class ModulusPoint:
     def _rms(self, full: Any, grid: Any) -> np.ndarray:
         """RMS of the variant's outputs on ``grid``, SI."""
         if self.evaluator == "core":
-            psd = variant_psd(full, grid.f_hz, self.variant)
+            psd, _ = variant_psd(full, grid.f_hz, self.variant)
             return np.sqrt(trapezoid_weights(grid.f_hz) @ psd)
         perf = analyze(select_variant(full, self.variant), grid, modal=False, check_stability=False)
         if tuple(perf.output_names) != tuple(OUTPUTS):
