@@ -24,7 +24,10 @@ from tpf_sci.model.sources import (
     source_contributions,
 )
 from tpf_sci.structure.spacecraft import build_spacecraft
+from tpf_sci.studies.explore import Explorer
+from tpf_sci.studies.explore_core import wiring_problem
 from tpf_sci.studies.trades import block_sweep
+from tpf_sci.studies.uncertainty import TPFUncertaintyModel
 from tpf_sci.studies.uncertainty_report import run_uncertainty
 
 DESIGN, CONSTANTS = small_model()
@@ -170,3 +173,16 @@ def test_an_optional_filter_with_its_own_token(tmp_path, odl):
         model.variant("OL_DLI_ISO")
     with pytest.raises(DesignError, match="token"):
         OptionalFilter("x", "x1", "optics", lambda d, c: None)
+
+
+def test_the_modal_core_refuses_another_source_and_the_studies_use_the_engine(models):
+    """The explorer's core composes the wheels and the sensor noise only: a model with another
+    source is refused by name by the explorer, and a study sample falls back to the engine."""
+    with_odl, without = models
+    assert wiring_problem(without.model.full) is None
+    assert "'odl'" in wiring_problem(with_odl.model.full)
+    with pytest.raises(DesignError, match="'odl'"):
+        Explorer(with_odl.model, structural=False)
+    params = {"modal_damping": 0.005}
+    core = TPFUncertaintyModel(variant="OL")(params, with_odl.model)
+    assert core == TPFUncertaintyModel(variant="OL", evaluator="engine")(params, with_odl.model)

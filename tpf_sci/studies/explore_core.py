@@ -46,6 +46,7 @@ from tpf_sci.design.vector import DesignError
 from tpf_sci.model.integrated import components_of
 
 __all__ = [
+    "CORE_SOURCES",
     "EVALUATORS",
     "MAX_PHASE_STEP",
     "CoreParts",
@@ -55,6 +56,7 @@ __all__ = [
     "unchecked_psd",
     "unstable_poles",
     "variant_psd",
+    "wiring_problem",
 ]
 
 #: How a study point's RMS is computed: from the plant's modal terms (`variant_psd`), or by the
@@ -205,6 +207,29 @@ class LoopForm:
 PAIRS = np.triu_indices(3)
 
 
+#: The sources the core composes: the wheel disturbance and the sensor noise.
+CORE_SOURCES = ("rwa", "sn")
+
+
+def _driver_names(diagram: Diagram, block: str) -> list[str | None]:
+    return [d[0] if d else None for d in diagram.input_drivers(block)]
+
+
+def wiring_problem(full: Diagram) -> str | None:
+    """Why the core cannot evaluate the integrated diagram ``full`` (None: it can): sources
+    other than `CORE_SOURCES`, or a core wired otherwise than the integrated model's
+    (``rwa`` and ``acs`` -> ``acs_sum`` -> ``iso`` -> ``plant``)."""
+    other = sorted({b.name for b in full.sources} - set(CORE_SOURCES))
+    if other:
+        return f"sources other than {CORE_SOURCES}: {other}"
+    expected = {"plant": ["iso"] * 6, "iso": ["acs_sum"] * 6, "acs_sum": ["rwa"] * 6 + ["acs"] * 3}
+    for block, drivers in expected.items():
+        got = _driver_names(full, block)
+        if got != drivers:
+            return f"{block!r} must be driven by {drivers}, got {got}"
+    return None
+
+
 def _drivers(diagram: Diagram, block: str, source: str) -> np.ndarray:
     """Output indices of ``source`` driving each input of ``block`` (an error otherwise)."""
     drivers = diagram.input_drivers(block)
@@ -230,22 +255,16 @@ def core_parts(full: Diagram, f_hz: np.ndarray, disturbance: np.ndarray, acs: bo
     Raises
     ------
     DesignError
-        A diagram wired otherwise than the integrated model's core.
+        A diagram the core cannot evaluate (`wiring_problem`).
     """
+    problem = wiring_problem(full)
+    if problem is not None:
+        raise DesignError(f"integrated-model core: {problem}")
     plant, total = full.block("plant"), full.block("acs_sum")
     if list(_drivers(full, "plant", "iso")) != list(range(6)):
-        raise DesignError(
-            "integrated-model core: the plant's six inputs must be the isolator's outputs"
-        )
+        raise DesignError("integrated-model core: the plant's inputs must be iso's outputs 0-5")
     if list(_drivers(full, "iso", "acs_sum")) != list(range(6)):
-        raise DesignError(
-            "integrated-model core: the isolator's inputs must be the summing junction's"
-        )
-    sum_drivers = full.input_drivers("acs_sum")
-    if [d[0] if d else None for d in sum_drivers] != ["rwa"] * 6 + ["acs"] * 3:
-        raise DesignError(
-            f"integrated-model core: acs_sum must add rwa (6) and acs (3), got {sum_drivers}"
-        )
+        raise DesignError("integrated-model core: iso's inputs must be acs_sum's outputs 0-5")
     C = np.asarray(plant.phi_out)
     Cc = np.asarray(full.block("cmatrix").matrix) @ C[_drivers(full, "cmatrix", "plant")]
     Ct = C[_drivers(full, "acs", "plant")]

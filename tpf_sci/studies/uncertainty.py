@@ -49,7 +49,7 @@ from blocks.uncertainty import UncertaintyError
 from tpf_sci.design.diagnose import user_terms
 from tpf_sci.model.integrated import components_of, select_variant
 from tpf_sci.model.variants import DEFAULT_VARIANT
-from tpf_sci.studies.explore_core import EVALUATORS, variant_psd
+from tpf_sci.studies.explore_core import EVALUATORS, variant_psd, wiring_problem
 from tpf_sci.studies.lattice import GridLattice, on_lattice
 from tpf_sci.vocabulary import OUTPUTS
 from tpf_sci.wiring import BLOCKS, UNCERTAIN_PARAMETERS, readers
@@ -127,8 +127,9 @@ class TPFUncertaintyModel:
         sample's CPU).
     evaluator : str
         ``"core"`` (default): the RMS from the plant's modal terms
-        (`tpf_sci.studies.explore_core.variant_psd`); ``"engine"``: `blocks.performance.analyze`
-        of the variant (any diagram). The same RMS to rounding.
+        (`tpf_sci.studies.explore_core.variant_psd`), or the engine's for a diagram the core
+        cannot evaluate (another disturbance source: `explore_core.wiring_problem`);
+        ``"engine"``: `blocks.performance.analyze` of the variant. The same RMS to rounding.
     """
 
     variant: str = DEFAULT_VARIANT
@@ -207,7 +208,7 @@ class TPFUncertaintyModel:
     def __call__(self, params: Mapping[str, float], model: Any) -> dict[str, float]:
         """RMS of each output, SI units."""
         full, grid = self.applied(params, model)
-        if self.evaluator == "core":
+        if self.evaluator == "core" and wiring_problem(full) is None:
             psd, unstable = variant_psd(
                 full, grid.f_hz, self.variant, stability=self.check_stability
             )

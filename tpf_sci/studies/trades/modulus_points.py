@@ -36,7 +36,7 @@ from blocks.performance import analyze, trapezoid_weights
 from blocks.studies import run_study
 from tpf_sci.design.vector import DesignError
 from tpf_sci.model.integrated import OUTPUTS, components_of, select_variant
-from tpf_sci.studies.explore_core import EVALUATORS, variant_psd
+from tpf_sci.studies.explore_core import EVALUATORS, variant_psd, wiring_problem
 from tpf_sci.studies.lattice import GridLattice, lattice_of, on_lattice
 from tpf_sci.studies.trades.fe import (
     BASIS_MARGIN,
@@ -86,8 +86,9 @@ class ModulusPoint:
     `variant_modulus_study` gives) each point's graded grid is a subset of it and the source
     spectra are read from tables evaluated once per process; without, each point has its own
     grid and evaluates its spectra (as `tpf_sci.model.simulation.build_model`). ``evaluator``:
-    ``"core"`` (default, `variant_psd`) or ``"engine"`` (`blocks.performance.analyze`, for any
-    diagram), the same RMS to rounding.
+    ``"core"`` (default, `variant_psd`; the engine for a diagram it cannot evaluate, such as one
+    with another disturbance source: `wiring_problem`) or ``"engine"``
+    (`blocks.performance.analyze`), the same RMS to rounding.
     """
 
     variant: str
@@ -124,7 +125,7 @@ class ModulusPoint:
 
     def _rms(self, full: Any, grid: Any) -> np.ndarray:
         """RMS of the variant's outputs on ``grid``, SI."""
-        if self.evaluator == "core":
+        if self.evaluator == "core" and wiring_problem(full) is None:
             psd, _ = variant_psd(full, grid.f_hz, self.variant)
             return np.sqrt(trapezoid_weights(grid.f_hz) @ psd)
         perf = analyze(select_variant(full, self.variant), grid, modal=False, check_stability=False)
