@@ -202,3 +202,18 @@ def test_shared_lattice_grid_and_spectra(shared):
     assert np.all(np.abs(on - perf.rms) <= perf.rms_error_grid) and np.any(on != perf.rms)
     with pytest.raises(DesignError, match="outside the lattice"):
         GridLattice(1.0, 10.0, 1e-3, 4.0).grid(full)
+
+
+def test_a_core_wired_otherwise_goes_to_the_engine(cache):
+    """The ACS torques joining after the isolator: the core does not apply (named), and a
+    modulus point evaluated with the core asked for gives the engine's numbers."""
+    from tpf_sci.model.integrated import IntegratedOptions
+    from tpf_sci.model.simulation import SimulationOptions
+    from tpf_sci.studies.explore_core import variant_rms, wiring_problem
+
+    options = SimulationOptions(integrated=IntegratedOptions(acs_through_isolator=False))
+    model = build_model(DESIGN, CONSTANTS, options=options, cache_dir=cache)
+    assert "'plant' must be driven by" in wiring_problem(model.full)
+    core = variant_rms(model.full, model.grid, VARIANT)
+    engine = analyze(select_variant(model.full, VARIANT), model.grid, check_stability=False)
+    np.testing.assert_array_equal(core, engine.rms)

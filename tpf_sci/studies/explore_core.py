@@ -39,14 +39,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from blocks.diagram import Diagram
-from blocks.performance import diag_quadratic
+from blocks.performance import analyze, diag_quadratic, trapezoid_weights
 from blocks.spectra import FunctionSpectrum, Spectrum
+from blocks.stability import UnstableError
 from models.structure.modal_sum import modal_sum
 from tpf_sci.design.vector import DesignError
-from tpf_sci.model.integrated import components_of
+from tpf_sci.model.integrated import OUTPUTS, components_of, select_variant
 
 __all__ = [
-    "CORE_SOURCES",
+    "CORE_BLOCKS",
+    "CORE_DRIVERS",
     "EVALUATORS",
     "MAX_PHASE_STEP",
     "CoreParts",
@@ -56,6 +58,7 @@ __all__ = [
     "unchecked_psd",
     "unstable_poles",
     "variant_psd",
+    "variant_rms",
     "wiring_problem",
 ]
 
@@ -207,27 +210,67 @@ class LoopForm:
 PAIRS = np.triu_indices(3)
 
 
-#: The sources the core composes: the wheel disturbance and the sensor noise.
-CORE_SOURCES = ("rwa", "sn")
-
-
-def _driver_names(diagram: Diagram, block: str) -> list[str | None]:
-    return [d[0] if d else None for d in diagram.input_drivers(block)]
+#: The blocks of the integrated diagram the core composes (no added source or filter).
+CORE_BLOCKS = ("rwa", "acs_sum", "iso", "plant", "cmatrix", "acs", "sn", "sn_sum", "oc")
+#: Which blocks drive each input of the core's junctions (the integrated model's wiring).
+CORE_DRIVERS = {
+    "plant": ("iso",) * 6,
+    "iso": ("acs_sum",) * 6,
+    "acs_sum": ("rwa",) * 6 + ("acs",) * 3,
+    "sn_sum": ("cmatrix",) * 15 + ("sn",) * 15,
+    "oc": ("sn_sum",) * 15,
+}
 
 
 def wiring_problem(full: Diagram) -> str | None:
-    """Why the core cannot evaluate the integrated diagram ``full`` (None: it can): sources
-    other than `CORE_SOURCES`, or a core wired otherwise than the integrated model's
-    (``rwa`` and ``acs`` -> ``acs_sum`` -> ``iso`` -> ``plant``)."""
-    other = sorted({b.name for b in full.sources} - set(CORE_SOURCES))
-    if other:
-        return f"sources other than {CORE_SOURCES}: {other}"
-    expected = {"plant": ["iso"] * 6, "iso": ["acs_sum"] * 6, "acs_sum": ["rwa"] * 6 + ["acs"] * 3}
-    for block, drivers in expected.items():
-        got = _driver_names(full, block)
-        if got != drivers:
-            return f"{block!r} must be driven by {drivers}, got {got}"
+    """Why the core cannot evaluate the integrated diagram ``full`` (None: it can): blocks
+    other than `CORE_BLOCKS` (an added source or filter), or junctions wired otherwise than
+    `CORE_DRIVERS` (e.g. the ACS torques joining after the isolator)."""
+    names = {b.name for b in full.blocks}
+    if names != set(CORE_BLOCKS):
+        return (
+            f"blocks other than the integrated model's: {sorted(names - set(CORE_BLOCKS))}, "
+            f"missing {sorted(set(CORE_BLOCKS) - names)}"
+        )
+    for block, expected in CORE_DRIVERS.items():
+        got = tuple(d[0] if d else None for d in full.input_drivers(block))
+        if got != expected:
+            return f"{block!r} must be driven by {list(expected)}, got {list(got)}"
     return None
+
+
+def variant_rms(
+    full: Diagram,
+    grid,
+    variant: str,
+    *,
+    evaluator: str = "core",
+    check_stability: bool = False,
+) -> np.ndarray:
+    """RMS of a variant's 15 outputs on ``grid`` (a `blocks.freqgrid.FrequencyGrid`), SI, in
+    `tpf_sci.model.integrated.OUTPUTS` order: by the core (`variant_psd`) where it applies
+    (``evaluator="core"`` and no `wiring_problem`), else by the engine
+    (`blocks.performance.analyze` of the variant). ``check_stability``: an unstable closed loop
+    raises `blocks.stability.UnstableError`, from the core's Nyquist count, or from the
+    engine's eigenvalues where that count is undecided or the engine evaluates.
+    """
+    if evaluator not in EVALUATORS:
+        raise DesignError(f"evaluator must be one of {EVALUATORS}, got {evaluator!r}")
+    if evaluator == "core" and wiring_problem(full) is None:
+        psd, unstable = variant_psd(full, grid.f_hz, variant, stability=check_stability)
+        if unstable:
+            raise UnstableError(
+                f"{variant}: unstable closed loop, RMS is undefined; {unstable} pole(s) in the "
+                "right half-plane (Nyquist count of the attitude loop)"
+            )
+        if unstable is not None or not check_stability:
+            return np.sqrt(trapezoid_weights(grid.f_hz) @ psd)
+    perf = analyze(
+        select_variant(full, variant), grid, modal=False, check_stability=check_stability
+    )
+    if tuple(perf.output_names) != tuple(OUTPUTS):
+        raise DesignError(f"variant {variant} outputs {perf.output_names}, not {OUTPUTS}")
+    return np.asarray(perf.rms, float)
 
 
 def _drivers(diagram: Diagram, block: str, source: str) -> np.ndarray:

@@ -41,15 +41,13 @@ from typing import Any
 import numpy as np
 
 from blocks.freqgrid import ZETA_FLOOR, model_poles
-from blocks.performance import analyze, trapezoid_weights
 from blocks.sensitivity import rms_gradient
-from blocks.stability import UnstableError
 from blocks.studies import fingerprint
 from blocks.uncertainty import UncertaintyError
 from tpf_sci.design.diagnose import user_terms
 from tpf_sci.model.integrated import components_of, select_variant
 from tpf_sci.model.variants import DEFAULT_VARIANT
-from tpf_sci.studies.explore_core import EVALUATORS, variant_psd, wiring_problem
+from tpf_sci.studies.explore_core import EVALUATORS, variant_rms
 from tpf_sci.studies.lattice import GridLattice, on_lattice
 from tpf_sci.vocabulary import OUTPUTS
 from tpf_sci.wiring import BLOCKS, UNCERTAIN_PARAMETERS, readers
@@ -208,21 +206,10 @@ class TPFUncertaintyModel:
     def __call__(self, params: Mapping[str, float], model: Any) -> dict[str, float]:
         """RMS of each output, SI units."""
         full, grid = self.applied(params, model)
-        if self.evaluator == "core" and wiring_problem(full) is None:
-            psd, unstable = variant_psd(
-                full, grid.f_hz, self.variant, stability=self.check_stability
-            )
-            if unstable:
-                raise UnstableError(
-                    f"{self.variant}: unstable closed loop, RMS is undefined; {unstable} pole(s) "
-                    "in the right half-plane (Nyquist count of the attitude loop)"
-                )
-            if unstable is not None or not self.check_stability:
-                rms = np.sqrt(trapezoid_weights(grid.f_hz) @ psd)
-                return dict(zip(OUTPUTS, map(float, rms), strict=True))
-        diagram = select_variant(full, self.variant)
-        perf = analyze(diagram, grid, modal=False, check_stability=self.check_stability)
-        return dict(zip(perf.output_names, map(float, perf.rms), strict=True))
+        rms = variant_rms(
+            full, grid, self.variant, evaluator=self.evaluator, check_stability=self.check_stability
+        )
+        return dict(zip(OUTPUTS, map(float, rms), strict=True))
 
     def gradient(self, params: Mapping[str, float], model: Any) -> dict[str, dict[str, float]]:
         """d RMS / d parameter at ``params``: analytic where possible, else central differences."""

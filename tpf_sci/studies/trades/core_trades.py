@@ -39,8 +39,7 @@ from blocks.spectra import FunctionSpectrum
 from tpf_sci.design.vector import DesignError
 from tpf_sci.model.integrated import OUTPUTS
 from tpf_sci.model.variants import components_of
-from tpf_sci.studies.explore_core import CoreParts, core_parts
-from tpf_sci.wiring import BLOCKS
+from tpf_sci.studies.explore_core import CoreParts, core_parts, wiring_problem
 
 __all__ = ["CORE_FIELDS", "NOISE_STEP", "CoreTrades", "core_applies"]
 
@@ -54,9 +53,10 @@ NOISE_STEP = 1e-6
 
 
 def core_applies(model, variant: str, fields: Sequence[str]) -> bool:
-    """Whether `CoreTrades` evaluates ``fields`` of ``variant``: the built-in blocks only (no
-    added sources or filters), a Table 7.3 variant, and fields among `CORE_FIELDS`."""
-    if tuple(s.name for s in model.specs) != tuple(s.name for s in BLOCKS):
+    """Whether `CoreTrades` evaluates ``fields`` of ``variant``: the integrated model's blocks
+    and wiring only (no added sources or filters: `explore_core.wiring_problem`), a Table 7.3
+    variant, and fields among `CORE_FIELDS`."""
+    if wiring_problem(model.full) is not None:
         return False
     try:
         components_of(variant)

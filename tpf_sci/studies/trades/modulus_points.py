@@ -32,11 +32,10 @@ import numpy as np
 
 from blocks.atomic import write_text_atomic
 from blocks.execution import Backend, make_backend
-from blocks.performance import analyze, trapezoid_weights
 from blocks.studies import run_study
 from tpf_sci.design.vector import DesignError
-from tpf_sci.model.integrated import OUTPUTS, components_of, select_variant
-from tpf_sci.studies.explore_core import EVALUATORS, variant_psd, wiring_problem
+from tpf_sci.model.integrated import OUTPUTS, components_of
+from tpf_sci.studies.explore_core import EVALUATORS, variant_rms
 from tpf_sci.studies.lattice import GridLattice, lattice_of, on_lattice
 from tpf_sci.studies.trades.fe import (
     BASIS_MARGIN,
@@ -121,17 +120,10 @@ class ModulusPoint:
             full = on_lattice(full, self.lattice, [b.name for b in full.sources])
             grid = self.lattice.grid(full)
         first_hz = np.array(modes.frequencies_hz[modes.n_rigid])
-        return {"rms": self._rms(full, grid), "first_hz": first_hz}
-
-    def _rms(self, full: Any, grid: Any) -> np.ndarray:
-        """RMS of the variant's outputs on ``grid``, SI."""
-        if self.evaluator == "core" and wiring_problem(full) is None:
-            psd, _ = variant_psd(full, grid.f_hz, self.variant)
-            return np.sqrt(trapezoid_weights(grid.f_hz) @ psd)
-        perf = analyze(select_variant(full, self.variant), grid, modal=False, check_stability=False)
-        if tuple(perf.output_names) != tuple(OUTPUTS):
-            raise DesignError(f"variant {self.variant} outputs {perf.output_names}, not {OUTPUTS}")
-        return np.asarray(perf.rms, float)
+        return {
+            "rms": variant_rms(full, grid, self.variant, evaluator=self.evaluator),
+            "first_hz": first_hz,
+        }
 
 
 def study_lattice(shared: Any, scales: Sequence[float], variant: str) -> GridLattice:
