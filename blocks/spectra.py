@@ -158,6 +158,11 @@ class Spectrum(ABC):
         f = check_frequencies(f_hz)
         return self._evaluate(f)
 
+    def auto_psd(self, f_hz: np.ndarray) -> np.ndarray:
+        """The auto-spectra (the PSD matrices' diagonals) at ``f_hz``, real ``(n_freq, size)``,
+        per Hz."""
+        return np.einsum("fii->fi", self(f_hz)).real.copy()
+
     def variance(self, f_hz: np.ndarray) -> np.ndarray:
         """Trapezoid integral of the PSD over the given grid, ``(size, size)``."""
         return np.trapezoid(self(f_hz), f_hz, axis=0)
@@ -330,13 +335,28 @@ class FunctionSpectrum(Spectrum):
         self.power_bands = power_bands
 
     def _evaluate(self, f: np.ndarray) -> np.ndarray:
+        return check_psd_matrices(self._matrices(f), self.size, "FunctionSpectrum")
+
+    def auto_psd(self, f_hz: np.ndarray) -> np.ndarray:
+        """The auto-spectra, real ``(n_freq, size)`` per Hz, with only the diagonal checked
+        (finite, real, >= 0: all an auto-spectrum needs, without the matrix check of
+        `check_psd_matrices`)."""
+        d = np.einsum("fii->fi", self._matrices(check_frequencies(f_hz)))
+        if not np.all(np.isfinite(d)):
+            raise SpectrumError("FunctionSpectrum: auto-spectra have non-finite values")
+        tol = 1e-10 * max(float(np.max(np.abs(d), initial=0.0)), 1e-300)
+        if np.any(np.abs(d.imag) > tol) or np.any(d.real < -tol):
+            raise SpectrumError("FunctionSpectrum: auto-spectra must be real and >= 0")
+        return d.real.copy()
+
+    def _matrices(self, f: np.ndarray) -> np.ndarray:
         S = np.asarray(self.func(f), dtype=complex)
         if S.shape != (f.size, self.size, self.size):
             raise SpectrumError(
                 f"FunctionSpectrum: function returned shape {S.shape}, expected "
                 f"{(f.size, self.size, self.size)}"
             )
-        return check_psd_matrices(S, self.size, "FunctionSpectrum")
+        return S
 
 
 class LineSpectrum(Spectrum):

@@ -9,7 +9,8 @@ modes are ``phi = V q``. The projected matrices are formed once, so one point co
 generalised eigenproblem of the basis size; when the mass does not depend on the parameters (a
 modulus), the standard form ``L^-1 K(p) L^-T`` (``M0 = L L^T``) is formed once too and each point
 is one standard symmetric eigenproblem (`ReducedBasis.eigen_shapes`: shapes without the
-coefficients, on a basis cut to the rows needed).
+coefficients, the eigenvectors back-transformed at the basis rows only: cut the basis to the rows
+needed).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from functools import cached_property
 
 import numpy as np
 import scipy.linalg as sla
+from scipy.linalg import lapack
 import scipy.sparse as sp
 
 from models.structure.errors import FEError
@@ -143,44 +145,52 @@ class ReducedBasis:
     ) -> tuple[np.ndarray, np.ndarray]:
         """Eigenvalues (rad^2/s^2, rigid modes exactly 0) and mode shapes ``V q`` (n, m) at
         ``p0 + dp``, up to ``lambda_max`` if given: what `solve` and `shapes` give together,
-        without forming the coefficients ``q`` when the mass does not depend on the parameters
-        (the shapes are ``(V L^-T) q_standard``, ``V L^-T`` formed once; use it on a basis cut
-        to the rows needed, whose ``V`` is small)."""
-        lam, q = self._eigen(dp, lambda_max)
+        without forming the coefficients ``q`` when the mass does not depend on the parameters:
+        the standard form is reduced to tridiagonal, and its Householder reflectors are applied
+        to the rows of ``V L^-T`` only (`_tridiagonal_eigen`; use it on a basis cut to the rows
+        needed, whose ``V`` is small)."""
         if self._standard is None:
+            lam, q = self._eigen(dp, lambda_max)
             return lam, self.V @ q
-        return lam, self._standard_shapes @ q
+        lam, shapes = _tridiagonal_eigen(self._standard_matrix(dp), self._standard_shapes)
+        return self._kept(lam, shapes, lambda_max)
 
     @cached_property
     def _standard_shapes(self) -> np.ndarray:
         """``V L^-T``, the basis of the standard-form coefficients (n, nb)."""
         return sla.solve_triangular(self._standard.L, self.V.T, lower=True).T
 
+    def _standard_matrix(self, dp: Sequence[float]) -> np.ndarray:
+        """``L^-1 K(p) L^-T`` at ``p0 + dp``."""
+        dp = np.atleast_1d(np.asarray(dp, float))
+        if dp.size != len(self.dk):
+            raise FEError(f"{dp.size} parameter changes for {len(self.dk)} parameters")
+        st = self._standard
+        return st.k0 + sum(d * a for d, a in zip(dp, st.dk, strict=True))
+
     def _eigen(self, dp: Sequence[float], lambda_max: float | None) -> tuple[np.ndarray, ...]:
         """Eigenvalues (rigid set to 0) and eigenvectors: M-normalised coefficients, or with a
         parameter-independent mass those of the standard form ``L^-1 K(p) L^-T``."""
-        # divide and conquer on the whole problem, then the subset: measured on the nominal TPF
-        # basis (n = 680, 558 modes kept at 1.1x, one thread, CPU, load 7) standard form evd
-        # 105-136 ms, evr 168 ms, generalised gvd (the mass as it is) 210 ms; tridiagonal
-        # reduction + stevd + back-transform of 66 rows only 113 ms (not worth its code)
         if self._standard is not None:
-            dp = np.atleast_1d(np.asarray(dp, float))
-            if dp.size != len(self.dk):
-                raise FEError(f"{dp.size} parameter changes for {len(self.dk)} parameters")
-            st = self._standard
-            k = st.k0 + sum(d * a for d, a in zip(dp, st.dk, strict=True))
+            k = self._standard_matrix(dp)
             lam, q = sla.eigh(k, driver="evd", overwrite_a=True, check_finite=False)
         else:
             k, m = self.matrices(dp)
             lam, q = sla.eigh(k, m, driver="gvd")
+        return self._kept(lam, q, lambda_max)
+
+    def _kept(
+        self, lam: np.ndarray, vectors: np.ndarray, lambda_max: float | None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The ascending eigenpairs up to ``lambda_max``, the rigid eigenvalues set to 0."""
         if lambda_max is not None:
             keep = int(np.searchsorted(lam, float(lambda_max), side="right"))
-            lam, q = lam[:keep], q[:, :keep]
+            lam, vectors = lam[:keep], vectors[:, :keep]
         if lam.size < self.n_rigid:
             raise FEError(f"only {lam.size} modes found, fewer than n_rigid={self.n_rigid}")
         lam = lam.copy()
         lam[: self.n_rigid] = 0.0
-        return lam, q
+        return lam, vectors
 
     def shapes(self, modes: ReducedModes, rows: np.ndarray | slice | None = None) -> np.ndarray:
         """Mode shapes ``V[rows] q`` in the space of the basis, (n_rows, m)."""
@@ -214,3 +224,34 @@ def _standard_form(k0, m0, dk, dm) -> _StandardForm | None:
         return 0.5 * (X + X.T)
 
     return _StandardForm(L, congruent(k0), tuple(congruent(a) for a in dk))
+
+
+def _tridiagonal_eigen(k: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Ascending eigenvalues of the symmetric ``k`` (nb, nb) and its eigenvectors seen through
+    ``rows`` (r, nb): ``rows @ Q``, ``Q`` orthonormal, with ``k = Q diag(lam) Q^T``.
+
+    ``k = H T H^T`` by Householder reflectors (``dsytrd``), ``T = Z diag(lam) Z^T`` by divide
+    and conquer (``dstevd``), and ``rows @ H`` by the reflectors applied from the right
+    (``dormqr``): the same eigenpairs as ``eigh(driver="evd")`` (which runs the same reduction
+    and tridiagonal solver), without the back-transformation of all ``nb`` rows of ``Z``
+    (measured on the TPF plant basis, nb = 680, 66 rows: 53-67 ms CPU against 80-94 ms).
+    """
+    n = k.shape[0]
+    if n == 1:
+        return k[0].copy(), rows.copy()
+    c, d, e, tau, info = lapack.dsytrd(k, lower=1, lwork=_LWORK_PER_ROW * n)
+    if info == 0:
+        lam, z, info = lapack.dstevd(d, e)
+    if info != 0:
+        raise FEError(f"reduced eigenproblem: LAPACK tridiagonal solve failed (info={info})")
+    # H = diag(1, H'), H' the QR-form product of the reflectors stored below the subdiagonal
+    tail, _, info = lapack.dormqr(
+        "R", "N", c[1:, :-1], tau, rows[:, 1:], lwork=_LWORK_PER_ROW * max(rows.shape[0], 1)
+    )
+    if info != 0:
+        raise FEError(f"reduced eigenproblem: LAPACK reflector product failed (info={info})")
+    return lam, np.hstack([rows[:, :1], tail]) @ z
+
+
+#: LAPACK workspace per row, enough for the blocked algorithms (block size 64).
+_LWORK_PER_ROW = 64

@@ -12,6 +12,7 @@ from blocks.errors import PerformanceError
 from blocks.frequency import frequency_response
 from blocks.lyapunov import lyapunov_rms
 from blocks.performance import UnstableError, analyze
+from blocks.spectra import SpectrumError
 from blocks.plots import plot_cumulative_rms, plot_mode_contributions, plot_psd, plot_transfer
 
 LEVELS = [1.0, 2.0, 1.0, 0.5, 0.5, 0.3]
@@ -218,3 +219,22 @@ def test_plots_draw(result30):
     assert len(plot_cumulative_rms(result30).lines) == 4
     assert len(plot_transfer(result30, "Fx", "OPD0").lines) == 1
     assert len(plot_mode_contributions(result30, "OPD0", top=5).patches) == 5
+
+
+@pytest.mark.parametrize("spectrum_class", ["white", "function"])
+def test_auto_psd_is_the_diagonal_and_checks_it(spectrum_class):
+    f = np.array([0.5, 1.0, 20.0])
+    M = np.array([[2.0, 1j], [-1j, 3.0]])
+    spec = (
+        WhiteSpectrum(M)
+        if spectrum_class == "white"
+        else FunctionSpectrum(lambda ff: np.broadcast_to(M, (ff.size, 2, 2)).copy(), 2)
+    )
+    np.testing.assert_array_equal(spec.auto_psd(f), np.einsum("fii->fi", spec(f)).real)
+    assert spec.auto_psd(f).dtype == float
+    negative = FunctionSpectrum(lambda ff: np.broadcast_to(-M, (ff.size, 2, 2)).copy(), 2)
+    with pytest.raises(SpectrumError, match="auto-spectra must be real and >= 0"):
+        negative.auto_psd(f)
+    nan = FunctionSpectrum(lambda ff: np.full((ff.size, 2, 2), np.nan, complex), 2)
+    with pytest.raises(SpectrumError, match="non-finite"):
+        nan.auto_psd(f)

@@ -261,3 +261,16 @@ def test_an_unresolved_stability_count_is_flagged(fresh, monkeypatch):
     monkeypatch.undo()
     fresh.update(isolator_corner_hz=4.3)
     assert fresh.stable and not any("undecided" in w for w in fresh.warnings)
+
+
+def test_solve_3x3_matches_lapack_and_flags_a_singular_matrix():
+    rng = np.random.default_rng(5)
+    A = rng.standard_normal((50, 3, 3)) + 1j * rng.standard_normal((50, 3, 3))
+    A[0] = np.eye(3) + 1e-3 * A[0]  # the loop's usual shape: near the identity
+    A[1, 2] = A[1, 0] + A[1, 1]  # singular
+    B = rng.standard_normal((50, 3, 6)) + 1j * rng.standard_normal((50, 3, 6))
+    X, det = explore_core.solve_3x3(A, B)
+    np.testing.assert_allclose(det, np.linalg.det(A), rtol=1e-12, atol=1e-13)
+    assert abs(det[1]) < 1e-14 and not np.all(np.isfinite(X[1]) & (np.abs(X[1]) < 1e12))
+    ok = np.arange(50) != 1
+    np.testing.assert_allclose(X[ok], np.linalg.solve(A[ok], B[ok]), rtol=1e-10, atol=1e-12)

@@ -197,6 +197,9 @@ def test_shared_lattice_grid_and_spectra(shared):
         assert table.diagonal == (src.name == "sn")  # independent noise channels: the diagonal
         np.testing.assert_array_equal(table(grid.f_hz), src.spectrum(grid.f_hz))
         np.testing.assert_array_equal(table(off), src.spectrum(off))
+        for f in (grid.f_hz, off):  # the auto-spectra read from the table (or not)
+            auto = np.einsum("fii->fi", src.spectrum(f)).real
+            np.testing.assert_array_equal(table.auto_psd(f), auto)
     perf = analyze(select_variant(full, VARIANT), own, check_stability=False)
     on = lattice_point(0.9, shared)["rms"]
     assert np.all(np.abs(on - perf.rms) <= perf.rms_error_grid) and np.any(on != perf.rms)

@@ -27,7 +27,7 @@ import numpy as np
 
 from blocks import Diagram
 from blocks.freqgrid import FrequencyGrid, frequency_grid, grid_limits
-from blocks.spectra import Spectrum, check_psd_matrices
+from blocks.spectra import Spectrum, check_frequencies, check_psd_matrices
 from tpf_sci.design.vector import DesignError
 
 __all__ = ["GridLattice", "LatticeSpectrum", "ScaledSpectrum", "lattice_of", "on_lattice"]
@@ -153,9 +153,23 @@ class LatticeSpectrum(Spectrum):
         np.einsum("fii->fi", out)[:] = self.table[idx]
         return out
 
-    def _evaluate(self, f: np.ndarray) -> np.ndarray:
+    def auto_psd(self, f_hz: np.ndarray) -> np.ndarray:
+        """The auto-spectra, read from the table's diagonal (a diagonal table: without forming
+        the matrices) where every frequency is on the lattice."""
+        f = check_frequencies(f_hz)
+        idx, found = self._indices(f)
+        if not found.all():
+            return super().auto_psd(f)
+        rows = self.table[idx]
+        return (rows if self.diagonal else np.einsum("fii->fi", rows)).real.copy()
+
+    def _indices(self, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Lattice indices of ``f`` and which of them are exact."""
         idx = np.minimum(np.searchsorted(self.f_hz, f), self.f_hz.size - 1)
-        found = self.f_hz[idx] == f
+        return idx, self.f_hz[idx] == f
+
+    def _evaluate(self, f: np.ndarray) -> np.ndarray:
+        idx, found = self._indices(f)
         if found.all():
             return self._lookup(idx)
         out = np.empty((f.size, self.size, self.size), dtype=complex)
@@ -186,6 +200,10 @@ class ScaledSpectrum(Spectrum):
     def checks_values(self) -> bool:
         """As the original's."""
         return self.original.checks_values
+
+    def auto_psd(self, f_hz: np.ndarray) -> np.ndarray:
+        """The original's auto-spectra times the factor."""
+        return self.factor * self.original.auto_psd(f_hz)
 
     def _evaluate(self, f: np.ndarray) -> np.ndarray:
         return self.factor * self.original(f)

@@ -7,7 +7,7 @@ import pytest
 import scipy.linalg as sla
 
 from models.structure import FEError
-from models.structure.reduced import ReducedBasis
+from models.structure.reduced import ReducedBasis, _tridiagonal_eigen
 from models.structure.sensitivity import matrix_derivatives, modal_sensitivities
 from tests.models.structure._frame import eig, matrices
 
@@ -79,3 +79,26 @@ def test_mass_must_be_positive_definite(basis):
     m0[0, 0] = -1.0
     with pytest.raises(FEError, match="positive definite"):
         ReducedBasis(basis.V, basis.k0, m0, basis.dk, basis.dm, N_RIGID)
+
+
+def test_tridiagonal_eigen_rows_match_the_full_eigenvectors():
+    rng = np.random.default_rng(3)
+    Q, _ = np.linalg.qr(rng.standard_normal((40, 40)))
+    lam = np.sort(np.concatenate([[0.0, 0.0], rng.uniform(1, 100, 34), [50.0] * 4]))
+    k = (Q * lam) @ Q.T
+    k = 0.5 * (k + k.T)
+    rows = rng.standard_normal((7, 40))
+    got_lam, got_rows = _tridiagonal_eigen(k, rows)
+    ref_lam, ref_q = sla.eigh(k)
+    assert np.allclose(got_lam, ref_lam, rtol=0, atol=1e-12 * lam.max())
+    # the repeated eigenvalues (0 twice, 50 four times) only fix their subspace: compare the
+    # projectors onto each cluster, seen through the rows
+    for value in np.unique(np.round(ref_lam, 8)):
+        c = np.abs(ref_lam - value) < 1e-8
+        P_got, P_ref = got_rows[:, c] @ got_rows[:, c].T, (rows @ ref_q[:, c]) @ (rows @ ref_q[:, c]).T
+        assert np.allclose(P_got, P_ref, atol=1e-10)
+
+
+def test_tridiagonal_eigen_of_one_dof():
+    lam, rows = _tridiagonal_eigen(np.array([[4.0]]), np.array([[2.0], [3.0]]))
+    assert lam.tolist() == [4.0] and rows.tolist() == [[2.0], [3.0]]
