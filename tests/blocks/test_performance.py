@@ -12,8 +12,8 @@ from blocks.errors import PerformanceError
 from blocks.frequency import frequency_response
 from blocks.lyapunov import lyapunov_rms
 from blocks.performance import UnstableError, analyze
-from blocks.spectra import SpectrumError
 from blocks.plots import plot_cumulative_rms, plot_mode_contributions, plot_psd, plot_transfer
+from blocks.spectra import SpectrumError
 
 LEVELS = [1.0, 2.0, 1.0, 0.5, 0.5, 0.3]
 WHITE = {"iso.u": WhiteSpectrum(LEVELS)}

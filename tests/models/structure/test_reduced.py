@@ -95,7 +95,8 @@ def test_tridiagonal_eigen_rows_match_the_full_eigenvectors():
     # projectors onto each cluster, seen through the rows
     for value in np.unique(np.round(ref_lam, 8)):
         c = np.abs(ref_lam - value) < 1e-8
-        P_got, P_ref = got_rows[:, c] @ got_rows[:, c].T, (rows @ ref_q[:, c]) @ (rows @ ref_q[:, c]).T
+        ref_rows = rows @ ref_q[:, c]
+        P_got, P_ref = got_rows[:, c] @ got_rows[:, c].T, ref_rows @ ref_rows.T
         assert np.allclose(P_got, P_ref, atol=1e-10)
 
 
