@@ -146,35 +146,31 @@ class LatticeSpectrum(Spectrum):
         """Every value returned is checked (the table once, off-lattice values per call)."""
         return True
 
-    def _lookup(self, idx: np.ndarray) -> np.ndarray:
-        if not self.diagonal:
-            return self.table[idx]
-        out = np.zeros((idx.size, self.size, self.size), dtype=complex)
-        np.einsum("fii->fi", out)[:] = self.table[idx]
-        return out
-
     def auto_psd(self, f_hz: np.ndarray) -> np.ndarray:
         """The auto-spectra, read from the table's diagonal (a diagonal table: without forming
-        the matrices) where every frequency is on the lattice."""
+        the matrices); the original's off the lattice."""
         f = check_frequencies(f_hz)
         idx, found = self._indices(f)
-        if not found.all():
-            return super().auto_psd(f)
         rows = self.table[idx]
-        return (rows if self.diagonal else np.einsum("fii->fi", rows)).real.copy()
+        out = (rows if self.diagonal else np.einsum("fii->fi", rows)).real.copy()
+        if not found.all():
+            out[~found] = self.original.auto_psd(f[~found])
+        return out
 
     def _indices(self, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Lattice indices of ``f`` and which of them are exact."""
+        """Nearest lattice indices of ``f`` and which of them are exact."""
         idx = np.minimum(np.searchsorted(self.f_hz, f), self.f_hz.size - 1)
         return idx, self.f_hz[idx] == f
 
     def _evaluate(self, f: np.ndarray) -> np.ndarray:
         idx, found = self._indices(f)
-        if found.all():
-            return self._lookup(idx)
-        out = np.empty((f.size, self.size, self.size), dtype=complex)
-        out[found] = self._lookup(idx[found])
-        out[~found] = check_psd_matrices(self.original(f[~found]), self.size, "spectrum")
+        if self.diagonal:
+            out = np.zeros((f.size, self.size, self.size), dtype=complex)
+            np.einsum("fii->fi", out)[:] = self.table[idx]
+        else:
+            out = self.table[idx]
+        if not found.all():
+            out[~found] = check_psd_matrices(self.original(f[~found]), self.size, "spectrum")
         return out
 
 
