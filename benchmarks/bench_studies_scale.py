@@ -130,18 +130,30 @@ def per_point(model, shared, scales) -> None:
         "core, lattice (default)": ModulusPoint(VARIANT, lattice),
     }
     points["core, lattice (default)"](1.0, shared)  # the lattice spectra, once per process
-    eig, times, rms = [], {name: [] for name in points}, {}
+    eig, evd, times, rms = [], [], {name: [] for name in points}, {}
     for s in (0.85, 1.0, 1.15):
         t = time.process_time()
-        plant_modes(shared.plant, [s - 1], model.constants.f_max_hz)
+        modes = plant_modes(shared.plant, [s - 1], model.constants.f_max_hz)
         eig.append(time.process_time() - t)
+        t = time.process_time()
+        lam, shapes = shared.plant.basis.eigen_shapes(
+            [s - 1], (2 * np.pi * model.constants.f_max_hz) ** 2, method="evd"
+        )
+        evd.append(time.process_time() - t)
         for name, point in points.items():
             t = time.process_time()
             rms[name] = point(s, shared)["rms"]
             times[name].append(time.process_time() - t)
+    flex = slice(modes.n_rigid, modes.n_modes)
+    omega = np.sqrt(lam[flex])
+    signs = np.sign(np.sum(shapes * modes.shapes, axis=0))
     print(
         f"per point, CPU (load {os.getloadavg()[0]:.1f}): reduced eigensolve "
-        f"{1e3 * min(eig):.0f} ms; whole point "
+        f"{1e3 * min(eig):.0f} ms (the whole standard form by evd, every basis row "
+        f"back-transformed: {1e3 * min(evd):.0f} ms, {min(evd) / min(eig):.2f}x; at 1.15 "
+        f"frequencies equal to {np.max(np.abs(modes.omega[flex] / omega - 1)):.1e}, shapes to "
+        f"{np.max(np.abs(modes.shapes * signs - shapes)) / np.max(np.abs(shapes)):.1e} of the "
+        "largest); whole point "
         + ", ".join(f"{name} {1e3 * min(t):.0f} ms" for name, t in times.items())
     )
     engine, core = rms["engine, lattice"], rms["core, lattice (default)"]

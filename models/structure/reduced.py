@@ -26,7 +26,10 @@ from scipy.linalg import lapack
 
 from models.structure.errors import FEError
 
-__all__ = ["ReducedBasis", "ReducedModes"]
+__all__ = ["EIGEN_METHODS", "ReducedBasis", "ReducedModes"]
+
+#: How `ReducedBasis.eigen_shapes` solves the standard form.
+EIGEN_METHODS = ("tridiagonal", "evd")
 
 
 @dataclass(frozen=True)
@@ -141,19 +144,25 @@ class ReducedBasis:
         return ReducedModes(lam, q, self.n_rigid)
 
     def eigen_shapes(
-        self, dp: Sequence[float], lambda_max: float | None = None
+        self, dp: Sequence[float], lambda_max: float | None = None, method: str = "tridiagonal"
     ) -> tuple[np.ndarray, np.ndarray]:
         """Eigenvalues (rad^2/s^2, rigid modes exactly 0) and mode shapes ``V q`` (n, m) at
         ``p0 + dp``, up to ``lambda_max`` if given: what `solve` and `shapes` give together,
-        without forming the coefficients ``q`` when the mass does not depend on the parameters:
-        the standard form is reduced to tridiagonal, and its Householder reflectors are applied
-        to the rows of ``V L^-T`` only (`_tridiagonal_eigen`; use it on a basis cut to the rows
-        needed, whose ``V`` is small)."""
-        if self._standard is None:
-            lam, q = self._eigen(dp, lambda_max)
-            return lam, self.V @ q
-        lam, shapes = _tridiagonal_eigen(self._standard_matrix(dp), self._standard_shapes)
-        return self._kept(lam, shapes, lambda_max)
+        without forming the coefficients ``q`` when the mass does not depend on the parameters.
+
+        ``method`` (`EIGEN_METHODS`, used with a parameter-independent mass): ``"tridiagonal"``
+        (default) reduces the standard form to tridiagonal and applies its Householder
+        reflectors to the rows of ``V L^-T`` only (`_tridiagonal_eigen`; use it on a basis cut
+        to the rows needed, whose ``V`` is small); ``"evd"`` solves the whole standard form
+        (``eigh(driver="evd")``) and multiplies ``V L^-T`` by all its eigenvectors: the same
+        eigenpairs, slower (kept for comparison)."""
+        if method not in EIGEN_METHODS:
+            raise FEError(f"eigen_shapes: method must be one of {EIGEN_METHODS}, got {method!r}")
+        if self._standard is not None and method == "tridiagonal":
+            lam, shapes = _tridiagonal_eigen(self._standard_matrix(dp), self._standard_shapes)
+            return self._kept(lam, shapes, lambda_max)
+        lam, q = self._eigen(dp, lambda_max)
+        return lam, (self.V if self._standard is None else self._standard_shapes) @ q
 
     @cached_property
     def _standard_shapes(self) -> np.ndarray:

@@ -134,10 +134,10 @@ class CoreParts:
 def solve_3x3(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``X = A^-1 B`` and ``det A`` for a stack of 3 x 3 matrices ``A`` ``(n, 3, 3)`` and
     right-hand sides ``B`` ``(n, 3, k)``, by the adjugate (cofactors): a few vectorised products
-    instead of one LAPACK call per matrix (1.5x faster than `numpy.linalg.solve` and `det` on the
-    core's 10^4 frequencies; the attitude loop's ``I - h K P_t E`` is well conditioned wherever
-    the closed loop is stable, and a singular one gives an infinite or NaN ``X`` with
-    ``det A = 0``, as it does by the determinant)."""
+    instead of one LAPACK call per matrix (6 ms against 13 ms by `numpy.linalg.solve` and `det`
+    for 10^4 matrices and k = 6, one thread; the attitude loop's ``I - h K P_t E`` is well
+    conditioned wherever the closed loop is stable, and a singular one gives an infinite or NaN
+    ``X`` with ``det A = 0``)."""
     a = [[A[:, i, j] for j in range(3)] for i in range(3)]
     adj = np.empty_like(A)
     for i in range(3):

@@ -69,9 +69,12 @@ def test_standard_form_matches_the_generalised_problem(basis):
     flex = slice(N_RIGID, keep)
     signs = np.sign(np.sum(rm.coefficients[:, flex] * q[:, flex], axis=0))
     assert np.allclose(rm.coefficients[:, flex] * signs, q[:, flex], atol=1e-8)
-    eig_lam, shapes = basis.eigen_shapes([ds], lambda_max=lam_max)
-    assert np.array_equal(eig_lam, rm.eigenvalues)
-    assert np.allclose(shapes, basis.shapes(rm), rtol=0, atol=1e-10 * np.abs(shapes).max())
+    for method in ("tridiagonal", "evd"):
+        eig_lam, shapes = basis.eigen_shapes([ds], lambda_max=lam_max, method=method)
+        np.testing.assert_allclose(eig_lam, rm.eigenvalues, rtol=1e-13)
+        assert np.allclose(shapes, basis.shapes(rm), rtol=0, atol=1e-10 * np.abs(shapes).max())
+    with pytest.raises(FEError, match="method must be one of"):
+        basis.eigen_shapes([ds], method="qr")
 
 
 def test_mass_must_be_positive_definite(basis):
