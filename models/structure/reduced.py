@@ -1,7 +1,8 @@
 """Fast modal re-analysis for large parameter changes on a reduced basis.
 
 The basis is the nominal modes plus their parameter derivatives (`modal_sensitivities`),
-M-orthonormalised (directions with relative weight below ``drop_tol`` are dropped). With
+M-orthonormalised: the modes whole, so the nominal point is reproduced exactly, and the
+derivatives' complement to them (directions with relative weight below ``drop_tol`` dropped). With
 ``K(p) = K0 + sum_i dp_i dK_i`` and ``M(p) = M0 + sum_i dp_i dM_i`` (exact for parameters that
 enter linearly, such as a modulus or a density; a first-order model otherwise) the projected
 problem ``V^T K(p) V q = lambda V^T M(p) V q`` is small and dense and is solved per point; the
@@ -26,7 +27,12 @@ from scipy.linalg import lapack
 
 from models.structure.errors import FEError
 
-__all__ = ["EIGEN_METHODS", "ReducedBasis", "ReducedModes"]
+__all__ = ["DROP_TOL", "EIGEN_METHODS", "ReducedBasis", "ReducedModes", "orthonormal_complement"]
+
+#: Default relative Gram eigenvalue below which a derivative direction leaves the basis.
+DROP_TOL = 1e-8
+#: Relative size of what a projection leaves of a vector inside the projected-off span.
+_ROUNDING = 1e-12
 
 #: How `ReducedBasis.eigen_shapes` solves the standard form.
 EIGEN_METHODS = ("tridiagonal", "evd")
@@ -88,9 +94,14 @@ class ReducedBasis:
         dK: Sequence,
         dM: Sequence,
         n_rigid: int = 0,
-        drop_tol: float = 1e-10,
+        drop_tol: float = DROP_TOL,
     ) -> ReducedBasis:
         """Basis of the nominal modes and their derivatives.
+
+        The modes are kept whole (M-orthonormalised), so the basis reproduces the nominal point
+        exactly; the derivatives enter through their M-orthogonal complement to the modes, of
+        which the directions with an eigenvalue of its mass Gram matrix below ``drop_tol`` times
+        the largest are dropped (`orthonormal_complement`).
 
         Parameters
         ----------
@@ -100,17 +111,18 @@ class ReducedBasis:
         dK, dM : sequences of (n, n) dK/dp_i, dM/dp_i (None for zero)
         n_rigid : int
         drop_tol : float
-            Basis directions whose eigenvalue of the basis mass Gram matrix is below
-            ``drop_tol`` times the largest are dropped (linear dependence).
+            Relative Gram eigenvalue below which a derivative direction is dropped, in (0, 1)
+            (default `DROP_TOL`; smaller keeps more directions: a larger basis, closer to the
+            full solve away from the nominal point).
         """
         if len(dK) != len(dM):
             raise FEError(f"{len(dK)} stiffness derivatives but {len(dM)} mass derivatives")
+        if not 0 < drop_tol < 1:
+            raise FEError(f"drop_tol must be in (0, 1), got {drop_tol!r}")
         K, M = sp.csr_matrix(K), sp.csr_matrix(M)
-        raw = np.hstack([shapes, *derivative_shapes])
-        gram = raw.T @ (M @ raw)
-        w, U = np.linalg.eigh(0.5 * (gram + gram.T))
-        keep = w > drop_tol * w.max()
-        V = raw @ (U[:, keep] / np.sqrt(w[keep]))
+        modes = _m_orthonormal(np.asarray(shapes, float), M)
+        derivatives = np.hstack([np.asarray(d, float) for d in derivative_shapes])
+        V = np.hstack([modes, orthonormal_complement(derivatives, modes, M, drop_tol)])
 
         def project(A):
             if A is None:
@@ -205,6 +217,41 @@ class ReducedBasis:
         """Mode shapes ``V[rows] q`` in the space of the basis, (n_rows, m)."""
         V = self.V if rows is None else self.V[rows]
         return V @ modes.coefficients
+
+
+def _m_orthonormal(shapes: np.ndarray, M) -> np.ndarray:
+    """``shapes`` made M-orthonormal by the Cholesky factor of their mass Gram matrix (the same
+    span; M-normalised modes are left unchanged to rounding)."""
+    gram = shapes.T @ (M @ shapes)
+    try:
+        L = np.linalg.cholesky(0.5 * (gram + gram.T))
+    except np.linalg.LinAlgError:
+        raise FEError("the nominal mode shapes are linearly dependent in the mass norm") from None
+    return sla.solve_triangular(L, shapes.T, lower=True).T
+
+
+def orthonormal_complement(X: np.ndarray, Q: np.ndarray, M, drop_tol: float) -> np.ndarray:
+    """An M-orthonormal basis of the part of ``span(X)`` M-orthogonal to the M-orthonormal
+    ``Q``: ``X`` projected off ``Q`` twice (classical Gram-Schmidt, twice is enough), then the
+    eigenvectors of its mass Gram matrix whose eigenvalue exceeds ``drop_tol`` times the
+    largest, and a last projection off ``Q`` against rounding. The Gram matrix weighs each
+    column by its size, so a large derivative (a mode that changes much) counts for more.
+    Measured on the TPF truss-modulus basis (587 modes to 1.15 f_max, 581 nonzero
+    derivatives), flexible frequencies against full FE re-solves at truss-modulus scales 0.8 /
+    1.2: drop_tol 1e-7: 692 vectors, 1.0e-5 / 8.0e-6; 1e-8: 711, 2.8e-6 / 8.5e-7; 1e-10: 749,
+    1.2e-6 / 2.9e-8 (the former basis, of the modes and derivatives dropped together: 680
+    vectors, 1.7e-5 / 1.1e-5, and 4.1e-6 at the nominal point itself)."""
+    if X.shape[1] == 0:
+        return np.zeros((Q.shape[0], 0))
+    # what the projection leaves of a column inside span(Q) is rounding: never a direction
+    floor = _ROUNDING**2 * float(np.max(np.einsum("ij,ij->j", X, M @ X)))
+    for _ in range(2):
+        X = X - Q @ (Q.T @ (M @ X))
+    gram = X.T @ (M @ X)
+    w, U = np.linalg.eigh(0.5 * (gram + gram.T))
+    keep = w > max(drop_tol * w[-1], floor)
+    Y = X @ (U[:, keep] / np.sqrt(w[keep]))
+    return Y - Q @ (Q.T @ (M @ Y))
 
 
 @dataclass(frozen=True)

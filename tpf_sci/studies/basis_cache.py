@@ -43,7 +43,7 @@ __all__ = [
 #: Version of the sensitivity code; part of every sensitivities key.
 SENS_VERSION = "tpf_sci.sens/1"
 #: Version of the reduced-basis code; part of every basis key.
-BASIS_VERSION = "tpf_sci.basis/1"
+BASIS_VERSION = "tpf_sci.basis/2"
 
 
 def _sha(*parts: object) -> str:

@@ -7,7 +7,7 @@ import pytest
 import scipy.linalg as sla
 
 from models.structure import FEError
-from models.structure.reduced import ReducedBasis, _tridiagonal_eigen
+from models.structure.reduced import ReducedBasis, _tridiagonal_eigen, orthonormal_complement
 from models.structure.sensitivity import matrix_derivatives, modal_sensitivities
 from tests.models.structure._frame import eig, matrices
 
@@ -106,3 +106,35 @@ def test_tridiagonal_eigen_rows_match_the_full_eigenvectors():
 def test_tridiagonal_eigen_of_one_dof():
     lam, rows = _tridiagonal_eigen(np.array([[4.0]]), np.array([[2.0], [3.0]]))
     assert lam.tolist() == [4.0] and rows.tolist() == [[2.0], [3.0]]
+
+
+def _random_pencil(n: int = 60):
+    rng = np.random.default_rng(2)
+    A, B = rng.standard_normal((n, n)), rng.standard_normal((n, n))
+    return rng, A @ A.T + n * np.eye(n), B @ B.T / n + np.eye(n)
+
+
+def test_nominal_modes_are_kept_whole_beside_nearly_dependent_derivatives():
+    """Derivatives almost inside the span of the modes, and large: dropping directions of the
+    modes and derivatives together tilted the modes (2.4e-11 here; 4e-6 on the TPF basis); the
+    complement keeps them, so the nominal point is reproduced to rounding."""
+    rng, K, M = _random_pencil()
+    lam, V = sla.eigh(K, M)
+    modes = V[:, :10]
+    D = 1e4 * (modes @ rng.standard_normal((10, 10)) + 1e-7 * rng.standard_normal((60, 10)))
+    dK = np.diag(rng.uniform(0, 1, 60))
+    rm = ReducedBasis.from_modes(K, M, modes, [D], [dK], [None]).solve([0.0])
+    np.testing.assert_allclose(rm.eigenvalues[:10], lam[:10], rtol=1e-13)
+    with pytest.raises(FEError, match="drop_tol must be in"):
+        ReducedBasis.from_modes(K, M, modes, [D], [dK], [None], drop_tol=0.0)
+
+
+def test_orthonormal_complement_is_m_orthonormal_and_off_the_modes():
+    rng, K, M = _random_pencil()
+    Q = sla.eigh(K, M)[1][:, :8]
+    X = np.hstack([rng.standard_normal((60, 5)), Q[:, :3] @ rng.standard_normal((3, 4))])
+    Y = orthonormal_complement(X, Q, M, 1e-10)
+    assert Y.shape == (60, 5)  # the columns inside span(Q) add nothing
+    np.testing.assert_allclose(Y.T @ M @ Y, np.eye(5), atol=1e-12)
+    np.testing.assert_allclose(Q.T @ M @ Y, 0, atol=1e-12)
+    assert orthonormal_complement(Q, Q, M, 1e-10).shape == (60, 0)
