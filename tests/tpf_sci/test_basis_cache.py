@@ -89,6 +89,10 @@ def test_cached_basis_equals_a_fresh_one(model, tmp_path, counted):
         reduced_modes(model, again, ds).frequencies_hz,
         reduced_modes(model, fresh, ds).frequencies_hz,
     )
+    before = list(counted)
+    coarse = reanalysis_basis(model, FIELDS, cache_dir=tmp_path, drop_tol=1e-2)
+    assert counted == [*before, "basis"]  # the cached sensitivities, another basis file
+    assert coarse.basis.size < again.basis.size
 
 
 def _solution(model, basis):
@@ -133,4 +137,5 @@ def test_key_depends_on_fields_step_and_modes(model):
     )
     assert other.key == sol.key
     assert basis_cache.sensitivities_key(other, FIELDS, 0.1) != base
-    assert basis_cache.basis_key(base, 23.0) != basis_cache.basis_key(base, 23.5)
+    assert basis_cache.basis_key(base, 23.0, 1e-8) != basis_cache.basis_key(base, 23.5, 1e-8)
+    assert basis_cache.basis_key(base, 23.0, 1e-8) != basis_cache.basis_key(base, 23.0, 1e-10)

@@ -63,9 +63,9 @@ def sensitivities_key(solution, fields: Sequence[str], rel_step: float) -> str:
     )
 
 
-def basis_key(sens_key: str, complete_to_hz: float) -> str:
-    """Key of the reduced basis built from the sensitivities ``sens_key``."""
-    return _sha(BASIS_VERSION, sens_key, float(complete_to_hz))
+def basis_key(sens_key: str, complete_to_hz: float, drop_tol: float) -> str:
+    """Key of the reduced basis built from the sensitivities ``sens_key`` with ``drop_tol``."""
+    return _sha(BASIS_VERSION, sens_key, float(complete_to_hz), float(drop_tol))
 
 
 # --- sparse matrices as arrays ---------------------------------------------------------------

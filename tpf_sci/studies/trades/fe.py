@@ -32,7 +32,7 @@ from blocks.performance import PerformanceResult, analyze
 from blocks.sensitivity import GradientResult
 from models.structure import Modes, assemble, mass_properties, reduce
 from models.structure.modal import modal_transfer, modal_transfer_derivative
-from models.structure.reduced import ReducedBasis
+from models.structure.reduced import DROP_TOL, ReducedBasis
 from models.structure.sensitivity import (
     ModalSensitivity,
     central_difference,
@@ -348,13 +348,16 @@ def reanalysis_basis(
     margin: float = BASIS_MARGIN,
     solver: str | None = None,
     cache_dir=None,
+    drop_tol: float = DROP_TOL,
 ) -> ReanalysisBasis:
     """Reduced basis of the nominal modes up to ``(1 + margin) f_max`` and their derivatives.
 
     Modes that start above ``f_max`` come into the band when the structure softens; a basis of
     the modes below ``f_max`` alone cannot represent them (measured on the nominal model: at -20 %
     truss modulus 7 of 563 modes, 258-278 Hz, missed the 0.5 % criterion with ``margin=0``; with
-    0.15 all are within 1.7e-5 of a full re-solve). ``solver`` and ``cache_dir`` as in
+    0.15 all are within 2.8e-6 of a full re-solve). ``drop_tol``: how much of the derivatives'
+    complement to the modes the basis keeps (`models.structure.reduced.orthonormal_complement`,
+    which lists its measured effect). ``solver`` and ``cache_dir`` as in
     `structural_solution`; ``model`` is a `tpf_sci.model.simulation.TPFModel`. With ``solver=None``
     the FE solution, the sensitivities and the basis are all cached (`tpf_sci.studies.basis_cache`):
     a second call reads them in seconds.
@@ -373,21 +376,23 @@ def reanalysis_basis(
         with_solution(model, solution), fields, cache=cache, cache_dir=cache_dir
     )
     if not cache:
-        return ReanalysisBasis(sens, reduced_basis(sens, solution.modes), cutoff)
-    key = basis_cache.basis_key(basis_cache.sensitivities_key(solution, fields, SENS_STEP), cutoff)
+        return ReanalysisBasis(sens, reduced_basis(sens, solution.modes, drop_tol), cutoff)
+    sens_key = basis_cache.sensitivities_key(solution, fields, SENS_STEP)
+    key = basis_cache.basis_key(sens_key, cutoff, drop_tol)
     basis = load_or_build(
         "basis",
         key,
         cache_dir,
         basis_cache.load_basis,
-        lambda: reduced_basis(sens, solution.modes),
+        lambda: reduced_basis(sens, solution.modes, drop_tol),
         basis_cache.save_basis,
     )
     return ReanalysisBasis(sens, basis, cutoff)
 
 
-def reduced_basis(sens: FESensitivities, modes: Modes) -> ReducedBasis:
-    """Reduced basis of the nominal modes and their derivatives for every field of ``sens``."""
+def reduced_basis(sens: FESensitivities, modes: Modes, drop_tol: float = DROP_TOL) -> ReducedBasis:
+    """Reduced basis of the nominal modes and their derivatives for every field of ``sens``
+    (``drop_tol`` as in `models.structure.reduced.ReducedBasis.from_modes`)."""
     m = sens.matrices
     return ReducedBasis.from_modes(
         m.K,
@@ -397,6 +402,7 @@ def reduced_basis(sens: FESensitivities, modes: Modes) -> ReducedBasis:
         list(sens.dK),
         list(sens.dM),
         modes.n_rigid,
+        drop_tol,
     )
 
 
