@@ -36,6 +36,8 @@ _ROUNDING = 1e-12
 
 #: How `ReducedBasis.eigen_shapes` solves the standard form.
 EIGEN_METHODS = ("tridiagonal", "evd")
+#: LAPACK workspace per row, enough for the blocked algorithms (block size 64).
+_LWORK_PER_ROW = 64
 
 
 @dataclass(frozen=True)
@@ -192,6 +194,8 @@ class ReducedBasis:
     def _eigen(self, dp: Sequence[float], lambda_max: float | None) -> tuple[np.ndarray, ...]:
         """Eigenvalues (rigid set to 0) and eigenvectors: M-normalised coefficients, or with a
         parameter-independent mass those of the standard form ``L^-1 K(p) L^-T``."""
+        # measured on the nominal TPF basis (n = 680, one thread, load 7): the standard form by
+        # evd 105-136 ms, by evr with a subset 168 ms, the generalised gvd 210 ms
         if self._standard is not None:
             k = self._standard_matrix(dp)
             lam, q = sla.eigh(k, driver="evd", overwrite_a=True, check_finite=False)
@@ -290,7 +294,8 @@ def _tridiagonal_eigen(k: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.
     and conquer (``dstevd``), and ``rows @ H`` by the reflectors applied from the right
     (``dormqr``): the same eigenpairs as ``eigh(driver="evd")`` (which runs the same reduction
     and tridiagonal solver), without the back-transformation of all ``nb`` rows of ``Z``
-    (measured on the TPF plant basis, nb = 680, 66 rows: 53-67 ms CPU against 80-94 ms).
+    (measured on the TPF plant basis, 66 rows, one thread, in the same runs: 47 ms CPU
+    against 61 ms with nb = 680, 56 ms against 75 ms with nb = 711).
     """
     n = k.shape[0]
     if n == 1:
@@ -307,7 +312,3 @@ def _tridiagonal_eigen(k: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.
     if info != 0:
         raise FEError(f"reduced eigenproblem: LAPACK reflector product failed (info={info})")
     return lam, np.hstack([rows[:, :1], tail]) @ z
-
-
-#: LAPACK workspace per row, enough for the blocked algorithms (block size 64).
-_LWORK_PER_ROW = 64
