@@ -27,7 +27,14 @@ from scipy.linalg import lapack
 
 from models.structure.errors import FEError
 
-__all__ = ["DROP_TOL", "EIGEN_METHODS", "ReducedBasis", "ReducedModes", "orthonormal_complement"]
+__all__ = [
+    "DROP_TOL",
+    "EIGEN_METHODS",
+    "ReducedBasis",
+    "ReducedModes",
+    "check_drop_tol",
+    "orthonormal_complement",
+]
 
 #: Default relative Gram eigenvalue below which a derivative direction leaves the basis.
 DROP_TOL = 1e-8
@@ -119,8 +126,7 @@ class ReducedBasis:
         """
         if len(dK) != len(dM):
             raise FEError(f"{len(dK)} stiffness derivatives but {len(dM)} mass derivatives")
-        if not 0 < drop_tol < 1:
-            raise FEError(f"drop_tol must be in (0, 1), got {drop_tol!r}")
+        check_drop_tol(drop_tol)
         K, M = sp.csr_matrix(K), sp.csr_matrix(M)
         modes = _m_orthonormal(np.asarray(shapes, float), M)
         derivatives = np.hstack([np.asarray(d, float) for d in derivative_shapes])
@@ -221,6 +227,12 @@ class ReducedBasis:
         """Mode shapes ``V[rows] q`` in the space of the basis, (n_rows, m)."""
         V = self.V if rows is None else self.V[rows]
         return V @ modes.coefficients
+
+
+def check_drop_tol(drop_tol: float) -> None:
+    """Raise `FEError` unless ``drop_tol`` is in (0, 1) (`ReducedBasis.from_modes`)."""
+    if not 0 < drop_tol < 1:
+        raise FEError(f"drop_tol must be in (0, 1), got {drop_tol!r}")
 
 
 def _m_orthonormal(shapes: np.ndarray, M) -> np.ndarray:

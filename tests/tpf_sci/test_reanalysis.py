@@ -9,6 +9,7 @@ import pytest
 
 from blocks.freqgrid import frequency_grid
 from blocks.performance import analyze
+from models.structure import FEError
 from tpf_sci.design.vector import DesignError
 from tpf_sci.model.presets import small_model
 from tpf_sci.model.simulation import build_model
@@ -101,6 +102,9 @@ def test_bad_margin_and_field_are_named(model):
             reanalysis_basis(model, ["truss_modulus"], margin=margin)
     with pytest.raises(DesignError, match="no_such_field"):
         reanalysis_basis(model, ["no_such_field"])
+    for drop_tol in (0.0, 1.0, float("nan")):  # refused before any FE solve
+        with pytest.raises(FEError, match="drop_tol"):
+            reanalysis_basis(model, ["truss_modulus"], drop_tol=drop_tol)
 
 
 def test_a_mode_leaving_the_band_is_an_edge_crossing(model, basis):

@@ -32,7 +32,7 @@ from blocks.performance import PerformanceResult, analyze
 from blocks.sensitivity import GradientResult
 from models.structure import Modes, assemble, mass_properties, reduce
 from models.structure.modal import modal_transfer, modal_transfer_derivative
-from models.structure.reduced import DROP_TOL, ReducedBasis
+from models.structure.reduced import DROP_TOL, ReducedBasis, check_drop_tol
 from models.structure.sensitivity import (
     ModalSensitivity,
     central_difference,
@@ -364,7 +364,8 @@ def reanalysis_basis(
     """
     if not margin >= 0:
         raise DesignError(f"basis margin must be >= 0, got {margin}")
-    for field in fields:  # named errors before the FE solve
+    check_drop_tol(drop_tol)  # named errors before the FE solve
+    for field in fields:
         scaled(model.design, model.constants, field, 1.0)
     cutoff = (1.0 + margin) * model.constants.f_max_hz
     constants = dataclasses.replace(model.constants, f_max_hz=cutoff)
